@@ -73,21 +73,10 @@ def _run_fe(case, progress):
                             tolerance=p.tolerance, line_search=p.line_search)
     chash = case_hash(case)
     warnings: list[str] = []
-    protocol = None
-    if model.control == "force":
-        try:
-            protocol = Protocol.from_amplitude(model.amp_time, model.amp_value, t_end=model.duration,
-                                               recovery_fraction=case.recovery.fraction)
-        except ValueError as why:  # e.g. a ramp-and-hold: no release, no recovery to measure
-            warnings.append(f"no recovery metrics: {why}")
-    no_recovery = protocol is None and model.control == "force"
-    if protocol is None:
-        T = model.duration
-        tr = min(case.recovery.t_release, T)
-        protocol = (Protocol(t_load_end=T, t_unload_start=T, t_release=T, t_end=T) if no_recovery else
-                    Protocol(t_load_end=min(1.0, tr), t_unload_start=min(6.0, tr), t_release=tr, t_end=T,
-                             recovery_fraction=case.recovery.fraction))
-    frames_t = [0.0] + list(case.output.frames)
+    protocol, no_recovery = fe_protocol(case)
+    if no_recovery:
+        warnings.append("no recovery metrics: the load is never released within the step")
+    frames_t = [0.0] + case.frame_times()
     cb = (lambda t, T: progress(t, T)) if progress is not None else None
 
     def make(history, frames, info, status):
@@ -113,6 +102,22 @@ def _run_fe(case, progress):
     return make(history, frames, info, "ok")
 
 
+def fe_protocol(case):
+    """(Protocol, no_recovery) of an FE case: the phases of its own load table (force or
+    displacement), the release from ``recovery.t_release`` or the table, the end of the step.
+    A load never released within the step has no recovery to measure (``no_recovery``)."""
+    from fingersim.post.fe_metrics import Protocol
+
+    T = case.procedure.duration
+    ph = case.plate.phases()
+    tr = case.release_time()
+    if tr is None:
+        t1 = min(ph.t_load_end, T)
+        return Protocol(t_load_end=t1, t_unload_start=min(ph.t_unload_start, T), t_release=T, t_end=T), True
+    return Protocol(t_load_end=ph.t_load_end, t_unload_start=ph.t_unload_start, t_release=tr, t_end=T,
+                    recovery_fraction=case.recovery.fraction), False
+
+
 def _run_lumped(case: LumpedCase, progress, check_stability: bool):
     from fingersim.engine.lumped.simulate import simulate
     from fingersim.engine.lumped.stability import stability_limit
@@ -136,7 +141,7 @@ def _run_lumped(case: LumpedCase, progress, check_stability: bool):
     chash = case_hash(case)
 
     def make_result(traj, status: str):
-        metrics = classify(model, traj, window=case.classify.window,
+        metrics = classify(model, traj, window=case.classify.window_for(case.integrator.duration),
                            velocity_tolerance=case.classify.velocity_tolerance,
                            acceleration_tolerance=case.classify.acceleration_tolerance,
                            slip_tolerance=case.classify.slip_tolerance)

@@ -52,7 +52,7 @@ def test_runs_below_the_limit_stay_bounded_and_above_it_blow_up(seed, factor, st
 
 def test_dt_above_the_limit_warns_or_errors():
     base = {"loads": [{"node": "s3", "fx": "4.6 N", "fy": "-340 gf"}],
-            "integrator": {"scheme": "moreau_rk4", "dt": "0.11 ms", "duration": "0.1 ms"}}
+            "integrator": {"scheme": "moreau_rk4", "dt": "0.11 ms", "duration": "0.11 ms"}}
     from fingersim.case import parse_case
 
     assert fs.run(parse_case(base)).warnings == []

@@ -6,11 +6,17 @@ lattice reading of its missing Fig. 1c; see docs/lumped.md).
 """
 from __future__ import annotations
 
+import math
 from typing import Annotated, Literal, Union
 
 from pydantic import Field, model_validator
 
-from fingersim.case.fields import CaseName, Force, Length, Quantity, Section, Time
+from fingersim.case.fields import CaseName, Force, Integer, Length, Quantity, Real, Text, Time
+from fingersim.case.section import Section, field_error
+
+MAX_STEPS = 10**9  # [-] steps in one run (about 15 min of engine time at 0.8 us a step)
+MAX_HISTORY_BYTES = 2 * 2**30  # [bytes] of recorded history a run may hold in memory
+DEFAULT_WINDOW = 0.25  # [s] the final window of the regime classification, or half a shorter run
 
 NodeRef = Union[Annotated[int, Field(strict=True)], str]
 """A node, by its name (``"s3"``) or its 0-based index."""
@@ -28,8 +34,8 @@ class Lattice(Section):
     s1..s<n> numbered row by row from the bottom, left to right. Horizontal links k_T, vertical
     links k_N, both diagonals of every cell k_diag; linear springs about the stress-free lattice."""
 
-    rows: int = Field(3, ge=2, description="rows of masses, the bottom one touches")
-    columns: int = Field(5, ge=2, description="masses per row")
+    rows: Integer = Field(3, ge=2, le=1000, description="rows of masses, the bottom one touches")
+    columns: Integer = Field(5, ge=2, le=1000, description="masses per row")
     spacing: Quantity("length", gt=0) = Field("2.5 mm", description="lattice spacing [m]")
     mass: Quantity("mass", gt=0) = Field("4.0e-3 kg", description="mass of each node [kg]")
     k_T: Quantity("stiffness", gt=0) = Field("31900 N/m", description="horizontal links [N/m]")
@@ -39,7 +45,7 @@ class Lattice(Section):
 
 
 class CustomNode(Section):
-    name: str
+    name: Text
     mass: Quantity("mass", gt=0)
     x: Length
     y: Length
@@ -73,8 +79,8 @@ class Contact(Section):
     """Unilateral contact with Coulomb friction against a rigid plane."""
 
     nodes: list[NodeRef] | None = Field(None, description="nodes that can touch; default: bottom row")
-    mu: float = Field(1.5, ge=0, description="Coulomb friction coefficient (static = kinetic) [-]")
-    restitution: float = Field(0.0, ge=0, le=1, description="Newton restitution e [-]")
+    mu: Real = Field(1.5, ge=0, description="Coulomb friction coefficient (static = kinetic) [-]")
+    restitution: Real = Field(0.0, ge=0, le=1, description="Newton restitution e [-]")
     plane_height: Length = Field("0 m", description="plane height at x = 0 [m]")
     plane_inclination: Quantity("angle", gt=-1.5707963267948966, le=1.5707963267948966) = Field(
         "0 deg", description="plane angle, counter-clockwise from +x [rad]")
@@ -101,7 +107,7 @@ class Load(Section):
     duration: Quantity("time", ge=0) = "0 s"
     time: list[Time] | None = None
     stiffness: Quantity("stiffness", ge=0) = "0 N/m"
-    direction: tuple[float, float] = (1.0, 0.0)
+    direction: tuple[Real, Real] = (1.0, 0.0)
     preload: Force = "0 N"
     damping: Quantity("damping", ge=0) = "0 N s/m"
     anchor_velocity: Quantity("velocity") = "0 m/s"
@@ -134,7 +140,7 @@ class Integrator(Section):
         "theta_moreau_jean",
         description="moreau_rk4: the seed's split (contact nodes Moreau, others RK4); "
         "theta_moreau_jean: monolithic")
-    theta: float = Field(0.5, ge=0, le=1, description="theta of theta-Moreau-Jean [-]")
+    theta: Real = Field(0.5, ge=0, le=1, description="theta of theta-Moreau-Jean [-]")
     dt: Quantity("time", gt=0) = Field("0.1 ms", description="time step [s]")
     duration: Quantity("time", gt=0) = Field("1 s", description="simulated time [s]")
 
@@ -143,12 +149,12 @@ class Solver(Section):
     """The one-step non-smooth problem (LCP) solver."""
 
     lcp: Literal["lemke", "pgs"] = "lemke"
-    tolerance: float = Field(1e-9, gt=0, lt=1, description="accepted complementarity residual [-]")
-    max_iterations: int = Field(10000, ge=1, description="PGS sweeps / Lemke pivots per step")
+    tolerance: Real = Field(1e-9, gt=0, lt=1, description="accepted complementarity residual [-]")
+    max_iterations: Integer = Field(10000, ge=1, le=10**8, description="PGS sweeps / Lemke pivots per step")
 
 
 class Output(Section):
-    every: int = Field(1, ge=1, description="record every n-th step")
+    every: Integer = Field(1, ge=1, description="record every n-th step")
 
 
 class Guards(Section):
@@ -160,11 +166,17 @@ class Guards(Section):
 class Classify(Section):
     """How the regime is read off the bone's motion at the end of the run."""
 
-    window: Quantity("time", gt=0) = Field("0.25 s", description="final window [s]")
+    window: Quantity("time", gt=0) | None = Field(
+        None, description="final window [s]; default: the last 0.25 s, or the last half of a shorter run")
     velocity_tolerance: Quantity("velocity", gt=0) = Field("1 mm/s", description="at rest below [m/s]")
     acceleration_tolerance: Quantity("acceleration", gt=0) = Field(
         "0.05 m/s^2", description="steady below [m/s^2]")
     slip_tolerance: Quantity("length", gt=0) = Field("1 um", description="no slip below [m]")
+
+    def window_for(self, duration: float) -> float:
+        """[s] the final window of a run of ``duration`` [s]: ``window``, or by default the last
+        0.25 s (:data:`DEFAULT_WINDOW`), or the last half of a run shorter than 0.5 s."""
+        return self.window if self.window is not None else min(DEFAULT_WINDOW, 0.5 * duration)
 
 
 class LumpedCase(Section):
@@ -172,7 +184,7 @@ class LumpedCase(Section):
 
     engine: Literal["lumped"] = "lumped"
     name: CaseName = "case"
-    description: str = ""
+    description: Text = ""
     model: Model = Field(default_factory=Model)
     contact: Contact = Field(default_factory=Contact)
     loads: list[Load] = Field(default_factory=list)
@@ -181,3 +193,44 @@ class LumpedCase(Section):
     output: Output = Field(default_factory=Output)
     guards: Guards = Field(default_factory=Guards)
     classify: Classify = Field(default_factory=Classify)
+
+    @property
+    def n_steps(self) -> int:
+        """Steps of the run: duration / dt, rounded."""
+        return int(round(self.integrator.duration / self.integrator.dt))
+
+    @model_validator(mode="after")
+    def _run_is_possible(self):
+        i = self.integrator
+        if i.dt > i.duration:
+            raise field_error(("integrator", "dt"), i.dt, f"must be <= integrator.duration = {i.duration:g} s "
+                              "(the run must take at least one step)")
+        steps = i.duration / i.dt
+        if not steps <= MAX_STEPS:
+            raise field_error(("integrator", "duration"), i.duration, f"{steps:.3g} steps of dt = {i.dt:g} s; "
+                              f"at most {MAX_STEPS:.0e} steps in one run (a longer dt, or a shorter run)")
+        n = self.n_steps
+        if self.output.every > n:
+            raise field_error(("output", "every"), self.output.every, f"must be <= the run's {n} steps "
+                              "(else nothing after the start is recorded)")
+        w = self.classify.window
+        if w is not None and w > i.duration:
+            raise field_error(("classify", "window"), w, f"must be <= integrator.duration = {i.duration:g} s")
+        size = history_bytes(self)
+        if size > MAX_HISTORY_BYTES:
+            need = math.ceil(size / MAX_HISTORY_BYTES * self.output.every)
+            raise field_error(("output", "every"), self.output.every,
+                              f"the recorded history would take {size / 2**30:.3g} GiB (more than "
+                              f"{MAX_HISTORY_BYTES / 2**30:g} GiB): record every >= {need} steps")
+        return self
+
+
+def history_bytes(case: LumpedCase) -> int:
+    """[bytes] the recorded history of a run takes in memory: per record, time, q and v of every
+    node (2 + 2 values), and the two impulses and the status of every contact, in float64."""
+    m = case.model
+    n_node = m.lattice.rows * m.lattice.columns if m.kind == "lattice" else len(m.nodes)
+    n_contact = len(case.contact.nodes) if case.contact.nodes is not None else (
+        m.lattice.columns if m.kind == "lattice" else 0)
+    n_rec = case.n_steps // case.output.every + 1
+    return 8 * n_rec * (1 + 4 * n_node + 3 * n_contact)

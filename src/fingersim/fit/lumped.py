@@ -54,21 +54,25 @@ from __future__ import annotations
 import copy
 import logging
 import math
-import re
 import time as _time
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Any, Callable, Literal, Sequence
 
 import numpy as np
-from pydantic import BaseModel
+from pydantic import BaseModel, Field, ValidationError, field_validator
 from scipy.optimize import least_squares
 
+from fingersim.case.fields import Text, Time
+from fingersim.case.lumped import NodeRef
+from fingersim.case.paths import FieldPath, resolve, set_value, to_document, value_at
+from fingersim.case.section import Section, validation_error
+from fingersim.case.toml import read_toml
 from fingersim.errors import CaseError, SimulationError
 from fingersim.fit.data import MarkerData, file_sha256, read_markers
 from fingersim.fit.stats import Intervals, intervals
-from fingersim.units import DIMENSIONS, parse_quantity
+from fingersim.units import parse_quantity
 
 log = logging.getLogger(__name__)
 
@@ -83,7 +87,6 @@ ALIASES = {
     "beta": "model.damping.beta",
 }
 REFERENCES = ("offset", "absolute")
-_TOKEN = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)")
 ProgressFn = Callable[[int, int, str], None]
 
 
@@ -108,129 +111,95 @@ class FitFile:
 
 
 BEFORE = ("drop", "rest")
-_FIT_KEYS = {"time": {"offset", "before", "window"}, "markers": None, "positions": {"reference"}, "bounds": None, "ignore": None}
+
+
+class _FitTime(Section):
+    offset: Time = Field("0 s", description="model time = data time - offset [s]")
+    before: Literal[BEFORE] = Field("drop", description="data before model time 0: dropped, or compared with rest")
+    window: tuple[Time, Time] | None = Field(None, description="[START, END] model time that is fitted [s]")
+
+    @field_validator("window")
+    @classmethod
+    def _ordered(cls, w):
+        if w is not None and not w[0] < w[1]:
+            raise ValueError("START < END")
+        return w
+
+
+class _FitPositions(Section):
+    reference: Literal[REFERENCES] = "offset"
+
+
+class FitFileSpec(Section):
+    """The schema of a fit file (module docstring)."""
+
+    ignore: list[Text] = Field(default_factory=list, description="markers left out")
+    time: _FitTime = Field(default_factory=_FitTime)
+    markers: dict[str, NodeRef] = Field(..., min_length=1, description="marker -> node of the case")
+    positions: _FitPositions = Field(default_factory=_FitPositions)
+    bounds: dict[str, tuple[Any, Any]] = Field(
+        default_factory=dict, description="parameter -> [MIN, MAX], with units for dimensional parameters")
 
 
 def parse_fit_file(doc: dict, label: str = "<fit file>", sha256: str = "") -> FitFile:
-    def err(key, value, allowed):
-        return CaseError(f"{label}: {key}", value, allowed)
-
-    for k, v in doc.items():
-        if k not in _FIT_KEYS:
-            raise err(k, v, f"unknown key; allowed: {', '.join(_FIT_KEYS)}")
-        sub = _FIT_KEYS[k]
-        if sub is not None:
-            if not isinstance(v, dict):
-                raise err(k, v, f"a [{k}] table")
-            for kk in v:
-                if kk not in sub:
-                    raise err(f"{k}.{kk}", v[kk], f"unknown key; allowed: {', '.join(sorted(sub))}")
-    tm = doc.get("time", {})
-    offset = parse_quantity(tm["offset"], "time", f"{label}: time.offset") if "offset" in tm else 0.0
-    window = None
-    if "window" in tm:
-        w = tm["window"]
-        if not isinstance(w, list) or len(w) != 2:
-            raise err("time.window", w, "[START, END] with units, e.g. [\"0 s\", \"0.3 s\"]")
-        a = parse_quantity(w[0], "time", f"{label}: time.window[0]")
-        b = parse_quantity(w[1], "time", f"{label}: time.window[1]")
-        if not a < b:
-            raise err("time.window", w, "START < END")
-        window = (a, b)
-    before = tm.get("before", "drop")
-    if before not in BEFORE:
-        raise err("time.before", before, f"one of {', '.join(BEFORE)}")
-    markers = doc.get("markers")
-    if not isinstance(markers, dict) or not markers:
-        raise err("markers", markers, "a [markers] table: marker = \"node\" (at least one)")
-    for mk, node in markers.items():
-        if isinstance(node, bool) or not isinstance(node, (str, int)):
-            raise err(f"markers.{mk}", node, "a node name (\"e1\") or index")
-    pos = doc.get("positions", {})
-    ref = pos.get("reference", "offset")
-    if ref not in REFERENCES:
-        raise err("positions.reference", ref, f"one of {', '.join(REFERENCES)}")
-    bounds = doc.get("bounds", {})
-    if not isinstance(bounds, dict):
-        raise err("bounds", bounds, "a [bounds] table: name = [MIN, MAX]")
-    for k, v in bounds.items():
-        if not isinstance(v, list) or len(v) != 2:
-            raise err(f"bounds.{k}", v, "[MIN, MAX] (with units for dimensional parameters)")
-    ignore = doc.get("ignore", [])
-    if not isinstance(ignore, list) or not all(isinstance(x, str) for x in ignore):
-        raise err("ignore", ignore, "a list of marker names")
-    return FitFile(markers=dict(markers), offset=offset, before=before, window=window, reference=ref, bounds=dict(bounds),
-                   ignore=tuple(ignore), source=label, sha256=sha256)
+    """A fit file's document, validated. Raises CaseError naming ``label`` and the key."""
+    try:
+        spec = FitFileSpec.model_validate(doc)
+    except ValidationError as err:
+        raise validation_error(err, prefix=f"{label}: ", where="<file>") from None
+    return FitFile(markers=dict(spec.markers), offset=spec.time.offset, before=spec.time.before,
+                   window=spec.time.window, reference=spec.positions.reference,
+                   bounds={k: list(v) for k, v in spec.bounds.items()}, ignore=tuple(spec.ignore),
+                   source=label, sha256=sha256)
 
 
 def read_fit_file(path: str | Path) -> FitFile:
-    from fingersim.case.io import read_toml
-
     return parse_fit_file(read_toml(path, "fit file"), str(path), file_sha256(path))
 
 
 # ----------------------------------------------------------------------------------------------
-# parameters of a case by dotted path
+# parameters of a case by dotted path (the case layer's field paths)
 # ----------------------------------------------------------------------------------------------
-
-
-def _tokens(path: str) -> list[str | int]:
-    out: list[str | int] = []
-    for part in path.split("."):
-        m = _TOKEN.fullmatch(part)
-        if not m:
-            raise CaseError("--vary", path, "a case field by dotted path, e.g. model.lattice.k_T or loads[0].fx")
-        out.append(m.group(1))
-        for idx in re.findall(r"\[(\d+)\]", m.group(2)):
-            out.append(int(idx))
-    return out
-
-
-def _dim_of(annotation):
-    for m in getattr(annotation, "__metadata__", ()):
-        if hasattr(m, "dimension"):
-            return m
-    for arg in getattr(annotation, "__args__", ()) or ():
-        d = _dim_of(arg)
-        if d is not None:
-            return d
-    return None
 
 
 @dataclass(frozen=True)
 class Parameter:
-    """One varied case field."""
+    """One varied case field: the name the user gave and the resolved field path."""
 
     name: str  # as the user gave it
-    path: str  # dotted path in the case
-    tokens: tuple
-    dimension: str | None  # e.g. "stiffness"; None: dimensionless
-    unit: str  # SI unit as printed ("-" dimensionless)
-    lower: float  # field bounds (SI), strict flags below
-    upper: float
-    lower_strict: bool
-    start: float  # [unit]
+    field: FieldPath
+
+    @property
+    def path(self) -> str:
+        return self.field.text
+
+    @property
+    def dimension(self) -> str | None:
+        return self.field.dimension
+
+    @property
+    def unit(self) -> str:
+        return self.field.unit or "-"
+
+    @property
+    def lower(self) -> float:  # [unit] the field's bound in the schema
+        return self.field.lower
+
+    @property
+    def upper(self) -> float:
+        return self.field.upper
+
+    @property
+    def lower_strict(self) -> bool:
+        return self.field.lower_strict
+
+    @property
+    def start(self) -> float:  # [unit] the value in the starting case
+        return float(self.field.base_value)
 
     @property
     def positive(self) -> bool:
         return self.lower >= 0.0 and self.start > 0.0
-
-
-def _field_info(case: BaseModel, tokens: list) -> tuple[object, object]:
-    """(FieldInfo of the last attribute, current value)."""
-    obj = case
-    info = None
-    for t in tokens:
-        if isinstance(t, int):
-            if not isinstance(obj, (list, tuple)) or not 0 <= t < len(obj):
-                raise IndexError(t)
-            obj = obj[t]
-        else:
-            if not isinstance(obj, BaseModel) or t not in type(obj).model_fields:
-                raise KeyError(t)
-            info = type(obj).model_fields[t]
-            obj = getattr(obj, t)
-    return info, obj
 
 
 FITTABLE = ("model", "contact", "loads")  # the physics; integrator, solver, guards, ... are numerics
@@ -239,101 +208,21 @@ FITTABLE = ("model", "contact", "loads")  # the physics; integrator, solver, gua
 def resolve_parameter(case, name: str) -> Parameter:
     """The case field ``name`` (a short name or a dotted path under model, contact or loads)."""
     path = ALIASES.get(name, name)
-    tokens = _tokens(path)
-    if tokens[0] not in FITTABLE:
-        raise CaseError("--vary", name, f"a field of the model, the contact or the loads ({', '.join(FITTABLE)}); "
-                        "numerical settings are not fitted")
     if path.startswith("model.lattice.") and case.model.kind != "lattice":
         raise CaseError("--vary", name, "a lattice parameter, but the case's model is custom; give the dotted path "
                         "of a custom field, e.g. model.springs[0].stiffness")
-    try:
-        info, value = _field_info(case, tokens)
-    except (KeyError, IndexError):
-        raise CaseError("--vary", name, f"a numeric case field; short names: {', '.join(ALIASES)}, "
-                        "or a dotted path such as model.lattice.k_T") from None
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise CaseError("--vary", name, f"a numeric field ({path} is {type(value).__name__})")
-    dim = _dim_of(info.annotation) or next((m for m in info.metadata if hasattr(m, "dimension")), None)
-    lo, hi, strict = -math.inf, math.inf, False
-    if dim is not None:
-        if dim.gt is not None:
-            lo, strict = dim.gt, True
-        if dim.ge is not None:
-            lo = dim.ge
-        if dim.le is not None:
-            hi = dim.le
-    for m in info.metadata:
-        for attr, kind in (("gt", "lo"), ("ge", "lo"), ("lt", "hi"), ("le", "hi")):
-            v = getattr(m, attr, None)
-            if v is not None and not hasattr(m, "dimension"):
-                if kind == "lo":
-                    lo, strict = float(v), attr == "gt"
-                else:
-                    hi = float(v)
-    unit = DIMENSIONS[dim.dimension][0] if dim is not None else "-"
-    return Parameter(name, path, tuple(tokens), dim.dimension if dim is not None else None, unit, lo, hi, strict,
-                     float(value))
+    fp = resolve(case, path, "--vary")
+    if fp.steps[0] not in FITTABLE:
+        raise CaseError("--vary", name, f"a field of the model, the contact or the loads ({', '.join(FITTABLE)}); "
+                        "numerical settings are not fitted")
+    if not (fp.numeric and fp.continuous):
+        raise CaseError("--vary", name, f"a real-valued field ({path} is {type(fp.base_value).__name__})")
+    return Parameter(name, fp)
 
 
 def set_parameters(case: BaseModel, params: Sequence[Parameter], values: Sequence[float]) -> BaseModel:
-    """A copy of ``case`` with the parameters set to ``values`` (SI; checked against their bounds)."""
-    for p, v in zip(params, values):
-        case = _set(case, list(p.tokens), float(v))
-    return case
-
-
-def _set(obj, tokens, value):
-    t = tokens[0]
-    if isinstance(t, int):
-        items = list(obj)
-        items[t] = value if len(tokens) == 1 else _set(items[t], tokens[1:], value)
-        return type(obj)(items) if isinstance(obj, tuple) else items
-    cur = getattr(obj, t)
-    new = value if len(tokens) == 1 else _set(cur, tokens[1:], value)
-    return obj.model_copy(update={t: new})
-
-
-# ----------------------------------------------------------------------------------------------
-# case files with units
-# ----------------------------------------------------------------------------------------------
-
-
-def _with_unit(v, dim) -> object:
-    if isinstance(v, (list, tuple)):
-        return [_with_unit(x, dim) for x in v]
-    if isinstance(v, float) and dim is not None:
-        return f"{v!r} {DIMENSIONS[dim.dimension][0]}"
-    return v
-
-
-def case_document(case: BaseModel) -> dict:
-    """The resolved case as a TOML-ready dict, every dimensional value with its SI unit."""
-    out = {}
-    for name, info in type(case).model_fields.items():
-        v = getattr(case, name)
-        if v is None:
-            continue
-        if isinstance(v, BaseModel):
-            out[name] = case_document(v)
-        elif isinstance(v, (list, tuple)) and v and isinstance(v[0], BaseModel):
-            out[name] = [case_document(x) for x in v]
-        else:
-            d = _dim_of(info.annotation) or next((m for m in info.metadata if hasattr(m, "dimension")), None)
-            out[name] = _with_unit(list(v) if isinstance(v, tuple) else v, d)
-    return out
-
-
-def _doc_set(doc: dict, tokens: list, value) -> None:
-    cur = doc
-    for i, t in enumerate(tokens[:-1]):
-        nxt = tokens[i + 1]
-        if isinstance(t, int):
-            cur = cur[t]
-        else:
-            if t not in cur:
-                cur[t] = [] if isinstance(nxt, int) else {}
-            cur = cur[t]
-    cur[tokens[-1]] = value
+    """A copy of ``case`` with the parameters set to ``values`` (SI), validated as a case file."""
+    return case.replace({p.path: float(v) for p, v in zip(params, values)})
 
 
 # ----------------------------------------------------------------------------------------------
@@ -380,14 +269,14 @@ class LumpedFit:
 
     def case_toml(self) -> str:
         """The fitted case file: the original file's keys (or the resolved case) with the fitted values."""
-        from fingersim.case.toml_write import dumps
+        from fingersim.case.toml import dumps
 
         if self.source_doc is not None:
             doc = copy.deepcopy(self.source_doc)
             for p, v in zip(self.parameters, self.theta):
-                _doc_set(doc, list(p.tokens), f"{float(v)!r} {p.unit}" if p.dimension else float(v))
+                set_value(doc, p.field.steps, p.field.sampled(v)[0])
         else:
-            doc = case_document(self.case)
+            doc = to_document(self.case)
         doc["name"] = self.case.name
         names = ", ".join(f"{p.name} = {float(v):.6g} {p.unit}" for p, v in zip(self.parameters, self.theta))
         doc["description"] = f"fitted by fingersim fit lumped ({names}); start: {self.start_case.name}"
@@ -407,7 +296,7 @@ class LumpedFit:
         text = self.case_toml()
         back = parse_case(tomllib.loads(text))  # the file must read back as the fitted case
         for p, v in zip(self.parameters, self.theta):
-            got = _field_info(back, list(p.tokens))[1]
+            got = value_at(back, p.field.steps)
             if not math.isclose(got, float(v), rel_tol=1e-12, abs_tol=1e-300):
                 raise RuntimeError(f"{p.path}: the fitted case reads back {got!r}, not {float(v)!r}")
         case_path = out / f"{self.case.name}.toml"

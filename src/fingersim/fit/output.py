@@ -19,8 +19,10 @@ from pathlib import Path
 import numpy as np
 
 from fingersim import __version__
+from fingersim.case.toml import dumps
 from fingersim.errors import CaseError
 from fingersim.results.io import atomic_path, write_json, write_text
+from fingersim.units import si_text
 
 log = logging.getLogger(__name__)
 MPa = 1e6
@@ -98,39 +100,17 @@ def material_toml(fit, name: str, title: str | None = None) -> str:
     for w in fit.warnings:
         notes.append(f"Note: {w}.")
     title = title or f"{name}: {spec} fitted to {', '.join(Path(s).name for s, _, _ in srcs)}"
-
-    def q(s: str) -> str:
-        return s.replace("\\", "\\\\").replace('"""', '\\"\\"\\"')
-
-    lines = [
-        f"# Material fitted by fingersim {__version__}: {spec}. Loadable with",
-        "# fingersim.materials.load_material(path); the full fit record is the .fit.json beside it.",
-        f'name = "{name}"',
-        f'title = "{q(title)}"',
-        'grade = "fitted"',
-        'source = """',
-        q("\n".join(src_lines)),
-        '"""',
-        'notes = """',
-        q("\n".join(notes)),
-        '"""',
-        "",
-        "[hyperelastic]",
-        'model = "ogden"',
-        "mu = [" + ", ".join(f'"{m / MPa:.12g} MPa"' for m in mu) + "]",
-        "alpha = [" + ", ".join(f"{a:.12g}" for a in alpha) + "]",
-        f"nu = {st.nu!r}",
-    ]
+    doc = {
+        "name": name, "title": title, "grade": "fitted",
+        "source": "\n".join(src_lines) + "\n", "notes": "\n".join(notes) + "\n",
+        "hyperelastic": {"model": "ogden", "mu": [si_text(m, "pressure") for m in mu],
+                         "alpha": [float(a) for a in alpha], "nu": float(st.nu)},
+    }
     if spec.n_prony:
-        lines += [
-            "",
-            "[viscoelastic]",
-            f'moduli = "{st.moduli}"',
-            "g = [" + ", ".join(f"{x:.12g}" for x in g) + "]",
-            "k = [" + ", ".join("0.0" for _ in g) + "]",
-            "tau = [" + ", ".join(f'"{x:.12g} s"' for x in tau) + "]",
-        ]
-    return "\n".join(lines) + "\n"
+        doc["viscoelastic"] = {"moduli": st.moduli, "g": [float(x) for x in g], "k": [0.0 for _ in g],
+                               "tau": [si_text(x, "time") for x in tau]}
+    return dumps(doc, header=f"Material fitted by fingersim {__version__}: {spec}. Loadable with\n"
+                 "fingersim.materials.load_material(path); the full fit record is the .fit.json beside it.")
 
 
 def fit_record(fit, name: str, files: dict[str, str]) -> dict:

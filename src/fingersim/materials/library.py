@@ -1,53 +1,32 @@
-"""Material parameter sets as data: one TOML file per material, units on every dimensional number.
+"""Material parameter sets as data: one TOML file per material, with its source and a grade.
 
-File format (``src/fingersim/data/materials/<name>.toml``; any other path loads the same way)::
-
-    name   = "gls40_silicone"              # optional, defaults to the file's stem
-    title  = "GLS 40 silicone (Prochima)"
-    grade  = "substitute"                  # measured | fitted | literature | substitute
-    source = "where the numbers come from" # required
-    notes  = "..."                         # optional
-
-    [hyperelastic]
-    model = "ogden"                        # ogden | neo_hooke | mooney_rivlin
-    mu    = ["0.50 MPa", "0.06 MPa"]       # ogden: mu_i (pressure), alpha_i (numbers)
-    alpha = [1.8, 5.0]
-    nu    = 0.475                          # either nu, or D = ["1e-7 1/Pa", ...] (compliance)
-    # neo_hooke: C10 = "..."; mooney_rivlin: C10, C01; both with nu or D1 = "... 1/Pa"
-
-    [viscoelastic]                         # optional: without it the material is an Ogden
-    moduli = "long_term"                   # instantaneous | long_term (required)
-    g      = [0.05, 0.02]
-    k      = [0.0, 0.0]                    # optional, default zeros
-    tau    = ["0.05 s", "0.5 s"]
-
-Unknown keys are errors (a typo never silently falls back to a default). Every error is a
-:class:`fingersim.errors.CaseError` whose field names the file and the key, e.g.
-``gls40_silicone.toml: viscoelastic.tau[1]``.
+The file format is the schema :class:`fingersim.case.material.MaterialFile` (units on every
+dimensional number, unknown keys are errors). This module finds a material by name or path, reads
+it with the one TOML reader, validates it, and builds its law: an :class:`Ogden`, or a
+:class:`Prony` on one. Every error is a :class:`fingersim.errors.CaseError` whose field names the
+file and the key, e.g. ``gls40_silicone.toml: viscoelastic.tau[1]``. A file that is no material
+file at all (it has no ``[hyperelastic]`` table) is refused by its path alone: its content is
+never echoed.
 """
 from __future__ import annotations
 
 import logging
-import tomllib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
+from pydantic import ValidationError
+
+from fingersim.case.material import GRADES, MODELS, MaterialFile, MooneyRivlinSpec, NeoHookeSpec
+from fingersim.case.section import validation_error
+from fingersim.case.toml import read_toml
 from fingersim.errors import CaseError
 from fingersim.materials.hyperelastic import Ogden
 from fingersim.materials.viscoelastic import Prony
-from fingersim.units import parse_quantity, ureg
 
 log = logging.getLogger(__name__)
 
-GRADES = ("measured", "fitted", "literature", "substitute")
-_TOP_KEYS = {"name", "title", "grade", "source", "notes", "hyperelastic", "viscoelastic"}
-_HYPER_KEYS = {
-    "ogden": {"model", "mu", "alpha", "nu", "D"},
-    "neo_hooke": {"model", "C10", "nu", "D1"},
-    "mooney_rivlin": {"model", "C10", "C01", "nu", "D1"},
-}
-_VISCO_KEYS = {"moduli", "g", "k", "tau"}
+__all__ = ["GRADES", "MaterialInfo", "list_materials", "load_material", "load_material_info", "shipped_dir"]
 
 
 def shipped_dir() -> Path:
@@ -118,45 +97,39 @@ def _label(path: Path) -> str:
     return str(path)
 
 
+def read_material_file(path: Path) -> MaterialFile:
+    """The validated material file at ``path`` (CaseError naming the file and the key)."""
+    label = _label(path)
+    doc = read_toml(path, "material file")
+    if not isinstance(doc.get("hyperelastic"), dict):
+        raise CaseError("material file", label, "not a material file: it has no [hyperelastic] table "
+                        "(see docs/fe.md for the format)")
+    try:
+        return MaterialFile.model_validate(doc)
+    except ValidationError as err:
+        raise validation_error(err, prefix=f"{label}: ", where="<file>", tags=frozenset(MODELS)) from None
+
+
 def _load(path: Path):
     label = _label(path)
-    try:
-        with open(path, "rb") as fh:
-            doc = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise CaseError(label, "", f"not valid TOML: {exc}") from None
+    spec = read_material_file(path)
+    meta = {"name": spec.name or path.stem, "title": spec.title or spec.name or path.stem,
+            "grade": spec.grade, "source": spec.source}
 
     def err(key: str, value, allowed: str) -> CaseError:
         return CaseError(f"{label}: {key}", value, allowed)
 
-    for key in doc:
-        if key not in _TOP_KEYS:
-            raise err(key, doc[key], f"unknown key; allowed: {', '.join(sorted(_TOP_KEYS))}")
-    meta = {"name": doc.get("name", path.stem), "title": doc.get("title", path.stem)}
-    for key in ("name", "title", "notes"):
-        if key in doc and not isinstance(doc[key], str):
-            raise err(key, doc[key], "a string")
-    grade = doc.get("grade")
-    if grade not in GRADES:
-        raise err("grade", grade, f"one of {', '.join(GRADES)}")
-    source = doc.get("source")
-    if not isinstance(source, str) or not source.strip():
-        raise err("source", source, "a non-empty string saying where the numbers come from")
-    meta["grade"] = grade
-    meta["source"] = source.strip()
-
-    hyper = doc.get("hyperelastic")
-    if not isinstance(hyper, dict):
-        raise err("hyperelastic", hyper, "a [hyperelastic] table")
-    base = _hyperelastic(hyper, lambda k, v, a: err(f"hyperelastic.{k}", v, a))
-    visco = doc.get("viscoelastic")
-    if visco is None:
-        log.debug("material %s: %s, grade %s", meta["name"], _describe(base), grade)
+    base = _hyperelastic(spec.hyperelastic, lambda k, v, a: err(f"hyperelastic.{k}", v, a))
+    if spec.viscoelastic is None:
+        log.debug("material %s: %s, grade %s", meta["name"], _describe(base), spec.grade)
         return meta, base
-    if not isinstance(visco, dict):
-        raise err("viscoelastic", visco, "a [viscoelastic] table")
-    law = _viscoelastic(visco, base, lambda k, v, a: err(f"viscoelastic.{k}", v, a))
-    log.debug("material %s: %s, grade %s", meta["name"], _describe(law), grade)
+    v = spec.viscoelastic
+    try:
+        law = Prony(base=base, g=tuple(v.g), k=None if v.k is None else tuple(v.k), tau=tuple(v.tau),
+                    moduli=v.moduli)
+    except CaseError as exc:
+        raise _rewrap(exc, lambda k, val, a: err(f"viscoelastic.{k}", val, a)) from None
+    log.debug("material %s: %s, grade %s", meta["name"], _describe(law), spec.grade)
     return meta, law
 
 
@@ -170,94 +143,21 @@ def _rewrap(exc: CaseError, err, prefix_map: dict[str, str] | None = None) -> Ca
     return err(key, exc.value, exc.allowed)
 
 
-def _quantities(values, dimension: str, key: str, err) -> tuple[float, ...]:
-    if not isinstance(values, list) or not values:
-        raise err(key, values, f"a non-empty list of {dimension}s with units")
-    return tuple(_quantity(v, dimension, f"{key}[{i}]", err) for i, v in enumerate(values))
-
-
-def _quantity(value, dimension: str, key: str, err) -> float:
-    try:
-        return parse_quantity(value, dimension, key)
-    except CaseError as exc:
-        raise err(key, exc.value, exc.allowed) from None
-
-
-def _compliance(value, key: str, err) -> float:
-    """A compliance such as D1 ("1.5e-7 1/Pa", "0.15 1/MPa") in 1/Pa; 0 without unit is 0."""
-    if isinstance(value, (int, float)) and not isinstance(value, bool) and value == 0:
-        return 0.0
-    if not isinstance(value, str):
-        raise err(key, value, "a compliance with its unit, e.g. \"1e-7 1/Pa\"")
-    reg = ureg()
-    try:
-        q = reg.Quantity(value.strip())
-        return float(q.to("1/Pa").magnitude)
-    except Exception:
-        raise err(key, value, "a compliance with its unit [1/Pa], e.g. \"1e-7 1/Pa\" or \"0.1 1/MPa\"") from None
-
-
-def _numbers(values, key: str, err) -> tuple[float, ...]:
-    if not isinstance(values, list) or not values:
-        raise err(key, values, "a non-empty list of numbers")
-    out = []
-    for i, v in enumerate(values):
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise err(f"{key}[{i}]", v, "a number (dimensionless)")
-        out.append(float(v))
-    return tuple(out)
-
-
-def _hyperelastic(tab: dict, err) -> Ogden:
-    model = tab.get("model")
-    if model not in _HYPER_KEYS:
-        raise err("model", model, f"one of {', '.join(_HYPER_KEYS)}")
-    for key in tab:
-        if key not in _HYPER_KEYS[model]:
-            raise err(key, tab[key], f"unknown key for model {model}; allowed: {', '.join(sorted(_HYPER_KEYS[model]))}")
-    dkey = "D" if model == "ogden" else "D1"
-    if ("nu" in tab) == (dkey in tab):
-        raise err(dkey, tab.get(dkey), f"give exactly one of nu or {dkey}")
-    nu = tab.get("nu")
-    if nu is not None and (isinstance(nu, bool) or not isinstance(nu, (int, float))):
-        raise err("nu", nu, "a number in (-1, 0.5)")
-    # parse everything first, so that a constructor error below is always a range error
-    if model == "ogden":
-        mu = _quantities(tab.get("mu"), "pressure", "mu", err)
-        alpha = _numbers(tab.get("alpha"), "alpha", err)
-        dvals = None
-        if nu is None:
-            d = tab["D"]
-            if not isinstance(d, list) or not d:
-                raise err("D", d, "a non-empty list of compliances, e.g. [\"1e-7 1/Pa\"]")
-            dvals = tuple(_compliance(v, f"D[{i}]", err) for i, v in enumerate(d))
-        key_map = None
+def _hyperelastic(h, err) -> Ogden:
+    """The Ogden law of a validated ``[hyperelastic]`` table (neo-Hooke and Mooney-Rivlin are its
+    special cases: mu = 2 C10, alpha = 2; and mu = (2 C10, 2 C01), alpha = (2, -2))."""
+    if isinstance(h, NeoHookeSpec):
+        mu, alpha, D = (2.0 * h.C10,), (2.0,), h.D1
+        key_map = {"D[0]": "D1", "mu": "C10"}
+    elif isinstance(h, MooneyRivlinSpec):
+        mu, alpha, D = (2.0 * h.C10, 2.0 * h.C01), (2.0, -2.0), h.D1
+        key_map = {"D[0]": "D1", "mu": "C10, C01"}
     else:
-        dvals = None
-        c10 = _quantity(tab.get("C10"), "pressure", "C10", err)
-        c01 = _quantity(tab.get("C01"), "pressure", "C01", err) if model == "mooney_rivlin" else 0.0
-        mu = (2.0 * c10,) if model == "neo_hooke" else (2.0 * c10, 2.0 * c01)
-        alpha = (2.0,) if model == "neo_hooke" else (2.0, -2.0)
-        if nu is None:
-            dvals = (_compliance(tab["D1"], "D1", err),)
-        key_map = {"D[0]": "D1", "mu": "C10" if model == "neo_hooke" else "C10, C01"}
+        mu, alpha, D = tuple(h.mu), tuple(h.alpha), h.D
+        key_map = None
     try:
-        if nu is not None:
-            return Ogden.from_poisson(mu, alpha, nu)
-        return Ogden(mu=mu, alpha=alpha, D=dvals)
+        if h.nu is not None:
+            return Ogden.from_poisson(mu, alpha, h.nu)
+        return Ogden(mu=mu, alpha=alpha, D=tuple(D) if isinstance(D, list) else (D,))
     except CaseError as exc:
         raise _rewrap(exc, err, key_map) from None
-
-
-def _viscoelastic(tab: dict, base: Ogden, err) -> Prony:
-    for key in tab:
-        if key not in _VISCO_KEYS:
-            raise err(key, tab[key], f"unknown key; allowed: {', '.join(sorted(_VISCO_KEYS))}")
-    moduli = tab.get("moduli")
-    g = _numbers(tab.get("g"), "g", err)
-    k = _numbers(tab["k"], "k", err) if "k" in tab else None
-    tau = _quantities(tab.get("tau"), "time", "tau", err)
-    try:
-        return Prony(base=base, g=g, k=k, tau=tau, moduli=moduli)
-    except CaseError as exc:
-        raise _rewrap(exc, err) from None

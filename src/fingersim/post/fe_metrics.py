@@ -34,6 +34,8 @@ from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
+from fingersim.case.fe import phases
+
 READINGS = ("unload_start", "release")  # the two readings of the recovery reference instant
 
 UNITS = {
@@ -101,22 +103,20 @@ class Protocol:
     @classmethod
     def from_amplitude(cls, times: Sequence[float], values: Sequence[float], *, t_end: float | None = None,
                        residual_delay: float = 10.0, recovery_fraction: float = 0.1,
-                       rtol: float = 1e-9) -> "Protocol":
-        """From a load amplitude table (times [s], amplitudes): the first time at the peak, the
-        last time at the peak, the first zero after it; ``t_end`` defaults to the table's end."""
+                       t_release: float | None = None) -> "Protocol":
+        """From a load amplitude table (times [s], amplitudes): its phases
+        (:func:`fingersim.case.fe.phases`: the first time at the peak, the last time at the peak,
+        the first zero after it); ``t_release`` overrides the table's release, ``t_end`` defaults
+        to the table's end. Raises ValueError for a table that is never loaded or never released."""
         t = np.asarray(times, dtype=float)
-        a = np.abs(np.asarray(values, dtype=float))
+        a = np.asarray(values, dtype=float)
         if t.ndim != 1 or t.shape != a.shape or len(t) < 2 or not np.all(np.diff(t) > 0):
             raise ValueError("amplitude table: increasing times and as many amplitudes, at least 2 rows")
-        peak = a.max()
-        if not peak > 0:
-            raise ValueError("amplitude table: never loaded (all amplitudes 0)")
-        at_peak = np.flatnonzero(a >= peak * (1 - rtol))
-        i0, i1 = int(at_peak[0]), int(at_peak[-1])
-        zero = np.flatnonzero((a <= peak * rtol) & (np.arange(len(a)) > i1))
-        if not len(zero):
+        ph = phases(t, a)
+        release = ph.t_release if t_release is None else t_release
+        if release is None:
             raise ValueError("amplitude table: the load is never released (no zero after the peak)")
-        return cls(t_load_end=t[i0], t_unload_start=t[i1], t_release=t[int(zero[0])],
+        return cls(t_load_end=ph.t_load_end, t_unload_start=ph.t_unload_start, t_release=release,
                    t_end=float(t[-1] if t_end is None else t_end), residual_delay=residual_delay,
                    recovery_fraction=recovery_fraction)
 

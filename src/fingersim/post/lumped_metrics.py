@@ -40,7 +40,7 @@ def classify(model: LumpedModel, traj: Trajectory, *, window: float, velocity_to
     s, v = bone_track(model, traj)
     t = traj.t
     T = t[-1] - t[0]
-    w = min(window, 0.5 * T)
+    w = min(window, T)  # a partial run can be shorter than the case's window
     sel = t >= t[-1] - w
     if sel.sum() >= 3:
         a_fit, _ = np.polyfit(t[sel], v[sel], 1)

@@ -34,11 +34,12 @@ from typing import Any, Literal, Mapping
 
 from pydantic import BaseModel, Field, ValidationError, model_validator
 
-from fingersim.case.fields import CaseName, Section
-from fingersim.case.io import read_toml
+from fingersim.case.fields import CaseName, Integer, Text
+from fingersim.case.paths import FieldPath, resolve, set_value, to_document
+from fingersim.case.section import Section, validation_error
+from fingersim.case.toml import read_toml
 from fingersim.errors import CaseError
 from fingersim.sweep import designs
-from fingersim.sweep.paths import FieldPath, case_to_raw, resolve, set_raw
 
 MAX_POINTS = 100_000  # a larger design is almost certainly a typo in a range
 _PLACEHOLDER = re.compile(r"\{([^{}]+)\}")
@@ -48,8 +49,8 @@ class DesignSpec(Section):
     """``[design]``: how the varied fields are combined."""
 
     kind: Literal["grid", "zip", "random", "lhs"] = "grid"
-    samples: int | None = Field(None, ge=1, le=MAX_POINTS, description="random and lhs: number of points")
-    seed: int | None = Field(None, ge=0, description="random and lhs: seed of the generator (default 0)")
+    samples: Integer | None = Field(None, ge=1, le=MAX_POINTS, description="random and lhs: number of points")
+    seed: Integer | None = Field(None, ge=0, le=2**63 - 1, description="random and lhs: seed of the generator (default 0)")
 
     @model_validator(mode="after")
     def _samples(self):
@@ -64,18 +65,18 @@ class DesignSpec(Section):
 class PlotSpec(Section):
     """``[plot]``: what ``fingersim sweep --plot`` draws (defaults: see :mod:`fingersim.sweep.plots`)."""
 
-    metric: str | None = Field(None, description="a column of the results table, e.g. final_velocity")
-    x: str | None = Field(None, description="the varied field on the x axis")
-    y: str | None = Field(None, description="the varied field on the y axis of the heat map")
+    metric: Text | None = Field(None, description="a column of the results table, e.g. final_velocity")
+    x: Text | None = Field(None, description="the varied field on the x axis")
+    y: Text | None = Field(None, description="the varied field on the y axis of the heat map")
 
 
 class SweepFile(Section):
     """The top level of a sweep file."""
 
     name: CaseName | None = None
-    description: str = ""
+    description: Text = ""
     base: Any = Field(..., description="a shipped case name or a case file (path relative to the sweep file)")
-    run_name: str | None = Field(None, description="template of each run case's name, e.g. \"k{model.lattice.k_T}\"")
+    run_name: Text | None = Field(None, description="template of each run case's name, e.g. \"k{model.lattice.k_T}\"")
     set: dict[str, Any] = Field(default_factory=dict, description="fields set for every run, by path")
     design: DesignSpec = Field(default_factory=DesignSpec)
     vary: dict[str, Any] = Field(default_factory=dict, description="field path -> values or range")
@@ -156,15 +157,13 @@ def load_sweep(path: str | Path) -> SweepPlan:
 def parse_sweep(data: Mapping[str, Any], source: str = "<python>", root: Path | None = None) -> SweepPlan:
     """Validate a sweep given as a dict (as read from TOML). From Python, ``base`` may also be a
     validated case object. Raises CaseError before anything runs."""
-    from fingersim.case.io import _first_error
-
     try:
         spec = SweepFile.model_validate(dict(data))
     except ValidationError as err:
-        raise _first_error(err) from None
+        raise validation_error(err) from None
     base, base_source = _base_case(spec.base, root)
     _deep_check(base, {})
-    base_raw = case_to_raw(base)
+    base_raw = to_document(base)
     from fingersim.case import case_hash, parse_case
 
     try:
@@ -180,7 +179,7 @@ def parse_sweep(data: Mapping[str, Any], source: str = "<python>", root: Path | 
     for path, value in spec.set.items():
         fp = resolve(base, path, "set")
         given, _ = fp.value(value, f"set.{path}")
-        set_raw(fixed_raw, fp.steps, given)
+        set_value(fixed_raw, fp.steps, given)
     try:
         fixed = parse_case(copy.deepcopy(fixed_raw), "<set>")
     except CaseError as err:
@@ -214,7 +213,7 @@ def parse_sweep(data: Mapping[str, Any], source: str = "<python>", root: Path | 
         given = {f.text: g for f, (g, _) in zip(fields, combo)}
         inputs = {f.text: si for f, (_, si) in zip(fields, combo)}
         for f, (g, _) in zip(fields, combo):
-            set_raw(raw, f.steps, g)
+            set_value(raw, f.steps, g)
         if spec.run_name is not None:
             raw["name"] = _render_name(spec.run_name, given)
         where = ", ".join(f"{k} = {_text(v)}" for k, v in given.items())

@@ -170,7 +170,7 @@ def execute(spec: RunSpec, root: str, figures: bool = False) -> dict:
             res.write(tmp, figures=figures)
         t2 = time.perf_counter()
         record["results_write_time"] = t2 - t1  # what `fingersim run` writes too
-        from fingersim.case.toml_write import dumps
+        from fingersim.case.toml import dumps
 
         write_text(tmp / "case.toml", dumps(spec.raw, header=f"fingersim {__version__} sweep run, case hash "
                                             f"{spec.case_hash}\n{spec.label}"))

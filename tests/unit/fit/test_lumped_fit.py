@@ -12,8 +12,8 @@ import fingersim as fs
 from fingersim.case import parse_case
 from fingersim.errors import CaseError
 from fingersim.fit import MarkerData, fit_lumped, parse_fit_file
-from fingersim.fit.lumped import case_document, resolve_parameter, set_parameters
-from fingersim.case.toml_write import dumps
+from fingersim.fit.lumped import resolve_parameter, set_parameters
+from fingersim.case.toml import dumps
 
 MARKERS = ("e1", "e3", "e5", "s3")
 NOISE = 5e-6  # [m], about a motion-capture system's
@@ -122,15 +122,6 @@ def test_parameters_by_name_and_path():
                          "contact": {"nodes": ["a"]}})
     with pytest.raises(CaseError, match="custom"):
         resolve_parameter(custom, "k_T")
-
-
-def test_resolved_case_documents_round_trip():
-    """Every shipped lumped case, written with units by the fit's TOML writer, reads back equal."""
-    for name in fs.shipped_cases():
-        c = fs.shipped_case(name)
-        if c.engine != "lumped":
-            continue
-        assert parse_case(tomllib.loads(dumps(case_document(c)))) == c, name
 
 
 @pytest.mark.parametrize("doc, field", [

@@ -7,8 +7,8 @@ import pytest
 import fingersim as fs
 from fingersim.case import case_hash, parse_case
 from fingersim.errors import CaseError
-from fingersim.sweep.paths import case_to_raw, parse_path, resolve, set_raw
-from fingersim.case.toml_write import dumps
+from fingersim.case.paths import parse_path, resolve, set_value, to_document
+from fingersim.case.toml import dumps
 
 
 @pytest.fixture(scope="module")
@@ -82,7 +82,7 @@ def test_values_are_checked_for_their_dimension(lumped):
 @pytest.mark.parametrize("name", fs.shipped_cases())
 def test_every_shipped_case_round_trips_through_a_case_file(name):
     case = fs.shipped_case(name)
-    raw = case_to_raw(case)
+    raw = to_document(case)
     again = parse_case(copy.deepcopy(raw))
     assert case_hash(again) == case_hash(case)
     text = dumps(raw, header="a header\nover two lines")
@@ -90,9 +90,9 @@ def test_every_shipped_case_round_trips_through_a_case_file(name):
     assert case_hash(parse_case(tomllib.loads(text))) == case_hash(case)
 
 
-def test_set_raw_changes_one_field_only(lumped):
-    raw = case_to_raw(lumped)
-    set_raw(raw, ("loads", 0, "fx"), "2 N")
+def test_set_value_changes_one_field_only(lumped):
+    raw = to_document(lumped)
+    set_value(raw, ("loads", 0, "fx"), "2 N")
     c = parse_case(raw)
     assert c.loads[0].fx == pytest.approx(2.0)
     assert c.model_copy(update={"loads": lumped.loads}) == lumped

@@ -6,7 +6,7 @@ import tomllib
 
 import pytest
 
-from fingersim.case.toml_write import dumps
+from fingersim.case.toml import dumps
 
 
 def test_round_trip():

@@ -1,0 +1,110 @@
+"""The validated table of a file (a case, a sweep, a material), and its one-line errors.
+
+A :class:`Section` refuses unknown keys, is immutable, and is only ever changed through the
+validation: :meth:`Section.replace` sets fields by dotted path as a file would give them
+(``case.replace({"contact.mu": 1.2, "integrator.dt": "0.05 ms"})``), and ``model_copy(update=...)``
+validates its update too (there, under the SI context, a plain number for a quantity is in SI).
+Either way ``mu = -1`` is refused, as it is in a file.
+"""
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+from pydantic import BaseModel, ConfigDict, ValidationError
+from pydantic_core import InitErrorDetails, PydanticCustomError
+
+from fingersim.case.fields import SI
+from fingersim.case.paths import resolve, set_value, to_document
+from fingersim.errors import HIDDEN, CaseError
+
+
+def _loc(loc: tuple, tags: frozenset = frozenset()) -> str:
+    parts: list[str] = []
+    for k, item in enumerate(loc):
+        if isinstance(item, int):
+            parts.append(f"[{item}]")
+        elif "[" in item or item in ("str", "int", "float", "list", "tuple", "none", "bool") or \
+                (item in tags and k > 0):
+            continue  # a union member tag, not a key
+        else:
+            parts.append(("." if parts else "") + item)
+    return "".join(parts)
+
+
+def validation_error(err: ValidationError, prefix: str = "", where: str = "<case>",
+                     tags: frozenset = frozenset()) -> CaseError:
+    """The first (most specific) error of a pydantic ValidationError as a one-line CaseError.
+
+    ``prefix`` goes before the dotted field (``"gls40_silicone.toml: "``); ``where`` names an error
+    of the whole document; ``tags`` are the tags of discriminated unions (not keys of the file).
+    An unknown key is named, its value never echoed (it may be anything)."""
+    errors = err.errors(include_url=False)
+    # With unions pydantic reports one error per member: the most specific one is the deepest.
+    best = max(errors, key=lambda e: len([x for x in e["loc"] if not (isinstance(x, str) and "[" in x)]))
+    field = prefix + (_loc(best["loc"], tags) or where)
+    value = best.get("input")
+    kind = best["type"]
+    if kind in ("union_tag_invalid", "union_tag_not_found"):
+        disc = best.get("ctx", {}).get("discriminator", "").strip("'") or "model"
+        field = f"{field}.{disc}"
+        if kind == "union_tag_not_found":
+            return CaseError(field, None, "required key is missing")
+        value = best.get("ctx", {}).get("tag", value)
+        return CaseError(field, value, f"allowed: {best.get('ctx', {}).get('expected_tags', '')}")
+    if kind == "extra_forbidden":
+        return CaseError(field, HIDDEN, "unknown key")
+    if kind == "missing":
+        return CaseError(field, None, "required key is missing")
+    msg = best["msg"]
+    for head in ("Value error, ", "Assertion failed, "):
+        msg = msg.removeprefix(head)
+    if kind == "literal_error":
+        msg = msg.replace("Input should be", "allowed:")
+    for a, b in (("greater than or equal to", ">="), ("less than or equal to", "<="),
+                 ("greater than", ">"), ("less than", "<")):
+        msg = msg.replace(f"Input should be {a}", f"must be {b}")
+    if kind in ("model_type", "dict_type", "model_attributes_type"):
+        msg = "a table"
+        value = type(value).__name__ if not isinstance(value, (str, int, float, bool)) else value
+    return CaseError(field, value, msg)
+
+
+def field_error(loc: tuple, value: Any, message: str) -> ValidationError:
+    """An error of the field at ``loc`` (e.g. ``("integrator", "dt")``), to raise from a
+    validator of the whole file: a cross-field rule blames the field the user should change."""
+    template = message.replace("{", "{{").replace("}", "}}")
+    return ValidationError.from_exception_data(
+        "case", [InitErrorDetails(type=PydanticCustomError("value_error", template, {}), loc=loc, input=value)])
+
+
+class Section(BaseModel):
+    """A table of a validated file: unknown keys are errors; every change is validated."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True, allow_inf_nan=False)
+
+    def replace(self, changes: Mapping[str, Any] | None = None, /, **fields: Any):
+        """A copy with the fields at the given dotted paths changed, validated as a file is.
+
+        Values are given as in a file (``"0.05 ms"``, ``1.2``, ``"s3"``); a plain number for a
+        quantity is taken in SI. Raises CaseError naming the path."""
+        changes = {**(changes or {}), **fields}
+        doc = to_document(self)
+        for path, value in changes.items():
+            fp = resolve(self, path, path)
+            given, _ = fp.value(value, path, si_numbers=True)
+            set_value(doc, fp.steps, given)
+        try:
+            return type(self).model_validate(doc)
+        except ValidationError as err:
+            raise validation_error(err) from None
+
+    def model_copy(self, *, update: Mapping[str, Any] | None = None, deep: bool = False):
+        """pydantic's copy, but an ``update`` is validated (plain numbers for quantities in SI)."""
+        if not update:
+            return super().model_copy(deep=deep)
+        data = {name: getattr(self, name) for name in type(self).model_fields}
+        data.update(update)
+        try:
+            return type(self).model_validate(data, context=SI)
+        except ValidationError as err:
+            raise validation_error(err) from None
