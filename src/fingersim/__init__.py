@@ -14,17 +14,12 @@ The Python API mirrors the CLI::
     result.write("out/")                        # history.h5, history.csv, summary.json, figures
 """
 import logging as _logging
-from importlib.metadata import PackageNotFoundError, version as _version
+
+from fingersim._version import __version__
+from fingersim.errors import CaseError, SimulationError
 
 # A library logs; the application (our CLI, or the user's) decides where it goes.
 _logging.getLogger(__name__).addHandler(_logging.NullHandler())
-
-try:
-    __version__ = _version("fingersim")
-except PackageNotFoundError:  # running from a source tree without install
-    __version__ = "0.0.0+unknown"
-
-from fingersim.errors import CaseError, SimulationError  # noqa: E402
 
 _API = ("load_case", "shipped_case", "shipped_cases", "run")
 

@@ -12,7 +12,7 @@ import math
 from pathlib import Path
 from typing import Callable
 
-from fingersim import __version__
+from fingersim._version import __version__
 from fingersim.case import LumpedCase, case_hash, load_case as _load_case, resolve_case_path, shipped_case_names
 from fingersim.errors import CaseError, SimulationError
 

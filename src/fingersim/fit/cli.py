@@ -111,7 +111,7 @@ def material(
         m0, se = fit.mu0()
         t.add_row("mu0 = sum mu_i", f"{m0 / MPa:.6g}", f"+- {fit.ci.t975 * se / MPa:.3g}", "MPa")
         _out.print(t)
-        from fingersim.fit.output import test_kind
+        from fingersim.fit.stats import test_kind
 
         q = Table(title="fit quality", header_style="bold")
         for col in ("test", "kind", "n", "R^2", "RMS", "unit", "rel. RMS [%]"):

@@ -64,6 +64,7 @@ import numpy as np
 from pydantic import BaseModel, Field, ValidationError, field_validator
 from scipy.optimize import least_squares
 
+from fingersim._version import __version__
 from fingersim.case.fields import Text, Time
 from fingersim.case.lumped import NodeRef
 from fingersim.case.paths import FieldPath, resolve, set_value, to_document, value_at
@@ -313,7 +314,6 @@ class LumpedFit:
         return paths
 
     def record(self, case_path: Path | None = None) -> dict:
-        from fingersim import __version__
 
         return {
             "case": self.case.name,

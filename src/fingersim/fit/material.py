@@ -50,7 +50,9 @@ from fingersim.errors import CaseError, SimulationError
 from fingersim.fit.data import TestData, read_tests
 from fingersim.fit.forward import MODULI, WEIGHTINGS, ModelSpec, Problem, parse_model, static_basis
 from fingersim.fit.kernels import MODE_EXPONENTS, OK, STRETCH, history_response
+from fingersim.fit.output import write_material_fit
 from fingersim.fit.stats import Intervals, intervals, quality
+from fingersim.materials import Ogden, Prony, drucker_stability, incompressible_nominal_stress
 
 log = logging.getLogger(__name__)
 
@@ -158,8 +160,6 @@ class MaterialFit:
     def write(self, path: str | Path, *, name: str | None = None, figures: bool = True) -> list[Path]:
         """Write the material file ``path`` (.toml) and beside it ``<stem>.fit.json``,
         ``<stem>.fit.csv`` and (figures) ``<stem>.fit.png``. Returns the paths."""
-        from fingersim.fit.output import write_material_fit
-
         return write_material_fit(self, Path(path), name=name, figures=figures)
 
 
@@ -407,7 +407,6 @@ def _data_cost(problem: Problem, theta: np.ndarray) -> tuple[float, float]:
 
 
 def _stable(theta: np.ndarray, spec: ModelSpec, strain_range) -> object:
-    from fingersim.materials import drucker_stability
 
     mu, alpha, _, _ = spec.split(theta)
     return drucker_stability(mu, alpha, strain_range)
@@ -490,7 +489,6 @@ def fit_material(data: Sequence[str | Path | TestData], model: str | ModelSpec =
 
 
 def _finish(problem, tr, spec, settings, tests, best, results, t_start) -> MaterialFit:
-    from fingersim.materials import Ogden, Prony, drucker_stability, incompressible_nominal_stress
 
     theta = best.theta
     r, J = problem.residuals(theta, jac=True, penalty=False)

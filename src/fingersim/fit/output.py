@@ -18,9 +18,12 @@ from pathlib import Path
 
 import numpy as np
 
-from fingersim import __version__
+from fingersim._version import __version__
 from fingersim.case.toml import dumps
 from fingersim.errors import CaseError
+from fingersim.fit.plots import plot_material_fit
+from fingersim.fit.stats import test_kind
+from fingersim.materials.library import load_material
 from fingersim.results.io import atomic_path, write_json, write_text
 from fingersim.units import si_text
 
@@ -55,13 +58,6 @@ def _fmt_q(q: dict) -> str:
         rms = f"{q['RMS']:.4g} (strain)"
     return (f"{q['test']} ({test_kind(q)}, n = {q['n']}): R^2 = {q['R2']:.5f}, RMS = {rms}, "
             f"relative RMS = {100 * q['relative_RMS']:.3g} %")
-
-
-def test_kind(q: dict) -> str:
-    """"uniaxial", "relaxation (planar)", "uniaxial (timed)" for a quality row."""
-    if q["label"] != q["mode"]:
-        return f"{q['label']} ({q['mode']})"
-    return q["mode"] + (" (timed)" if q["kind"] != "static" else "")
 
 
 def _fmt_param(row: dict) -> str:
@@ -172,8 +168,6 @@ def _check_name(name: str) -> str:
 
 def write_material_fit(fit, path: Path, name: str | None = None, figures: bool = True) -> list[Path]:
     """Write ``path`` (.toml), ``<stem>.fit.json``, ``<stem>.fit.csv`` and ``<stem>.fit.png``."""
-    from fingersim.materials.library import load_material
-
     path = Path(path)
     if path.suffix != ".toml":
         raise CaseError("--out", str(path), "a material file name ending in .toml")
@@ -198,8 +192,6 @@ def write_material_fit(fit, path: Path, name: str | None = None, figures: bool =
     write_text(files["points"], points_csv(fit))
     out.append(Path(files["points"]))
     if figures:
-        from fingersim.fit.plots import plot_material_fit
-
         out.append(plot_material_fit(fit, Path(files["figure"]), title=f"{name}: {fit.spec}"))
     log.info("wrote %s", ", ".join(map(str, out)))
     return out

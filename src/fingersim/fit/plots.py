@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
+from fingersim.fit.forward import static_basis
+from fingersim.fit.stats import test_kind
 from fingersim.post.figures import pyplot as _plt, save_png as _save
 
 MPa = 1e6
@@ -15,9 +17,6 @@ MPa = 1e6
 def plot_material_fit(fit, path: Path, title: str = "") -> Path:
     """One panel per test: nominal stress [MPa] against stretch (static curves, with the model as
     a dense line), stress against time (relaxation, timed curves) or strain against time (creep)."""
-    from fingersim.fit.forward import static_basis
-    from fingersim.fit.output import test_kind
-
     plt = _plt()
     tests = fit.tests
     n = len(tests)

@@ -90,3 +90,10 @@ def quality(y: np.ndarray, m: np.ndarray) -> dict:
         "RMS_over_RMS_data": float(np.sqrt(np.mean(e ** 2)) / np.sqrt(np.mean(y ** 2))) if np.any(y) else float("nan"),
         "max_abs_error": float(np.max(np.abs(e))) if e.size else 0.0,
     }
+
+
+def test_kind(q: dict) -> str:
+    """"uniaxial", "relaxation (planar)", "uniaxial (timed)" for a quality row."""
+    if q["label"] != q["mode"]:
+        return f"{q['label']} ({q['mode']})"
+    return q["mode"] + (" (timed)" if q["kind"] != "static" else "")
