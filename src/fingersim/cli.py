@@ -177,7 +177,8 @@ def map_(case: str = typer.Argument("seed000_340gf", help="base case (its first 
     """The regime map over F_N x F_T (or F_N x r): a figure and a table; a sweep, one run per point."""
     import numpy as np
 
-    from fingersim.post.regime_map import bone_load_index, map_sweep, plot_map, points_of, write_map_table
+    from fingersim.post.lumped_plots import plot_map
+    from fingersim.studies.regime_map import bone_load_index, map_sweep, points_of, write_map_table
     from fingersim.units import parse_quantity
 
     try:
@@ -432,7 +433,7 @@ def study(name: str = typer.Argument(..., help="the study: seed001"),
           workers: Optional[int] = typer.Option(
               None, "--workers", "-w", help="local worker processes (default: one per core); 0: in this process, no Dask")) -> None:
     """Run a study (a sweep of shipped cases); write study.csv, study.png, the sweep's table and each run's directory."""
-    from fingersim.post.study import run_study, study_plan
+    from fingersim.studies.skin_recovery import run_study, study_plan
 
     try:
         plan = study_plan(name, quick)  # a bad name or an invalid case exits 2 before anything runs
@@ -457,7 +458,7 @@ def study(name: str = typer.Argument(..., help="the study: seed001"),
 @app.command()
 def demo(out: Path = typer.Option(Path("results"), "--out", "-o")) -> None:
     """Run the seed studies and write their results and figures (what `make demo` runs)."""
-    from fingersim.post.demo import run_demo
+    from fingersim.studies.demo import run_demo
 
     _quiet_dask()
     with _progress() as prog:

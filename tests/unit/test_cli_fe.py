@@ -10,7 +10,7 @@ from typer.testing import CliRunner
 from fingersim.cli import app
 from fingersim.materials import load_material
 from fingersim.post.material_plots import creep_response, uniaxial_curves
-from fingersim.post.study import STUDIES
+from fingersim.studies.skin_recovery import STUDIES
 
 runner = CliRunner()
 PNG = b"\x89PNG\r\n\x1a\n"

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import fingersim as fs
-from fingersim.post.regime_map import regime_map, with_bone_load
+from fingersim.studies.regime_map import regime_map, with_bone_load
 
 pytestmark = pytest.mark.validate
 

@@ -11,7 +11,7 @@ import pytest
 from typer.testing import CliRunner
 
 from fingersim.cli import app
-from fingersim.post.study import POLYURETHANE, SILICONE, STUDIES, read_csv
+from fingersim.studies.skin_recovery import POLYURETHANE, SILICONE, STUDIES, read_csv
 
 pytestmark = pytest.mark.validate
 

@@ -5,11 +5,15 @@ from pathlib import Path
 
 import numpy as np
 
-from fingersim.post.figures import pyplot as _plt, save_png as _save  # noqa: E402
+from fingersim.post.figures import pyplot as _plt, save_png as _save
 
-
-
-
+REGIME_COLORS = {
+    "no_slip": "#4c72b0",
+    "stick_slip_then_stop": "#55a868",
+    "steady_sliding": "#8172b2",
+    "accelerating": "#c44e52",
+    "failed": "#999999",
+}
 
 
 def plot_positions(result, path: Path, ax=None) -> Path:
@@ -52,3 +56,59 @@ def plot_contacts(result, path: Path) -> Path:
     for a in (a1, a2):
         a.grid(alpha=0.3)
     return _save(fig, path)
+
+
+def plot_map(points, mu: float, path: Path, title: str = "", yaxis: str = "F_T") -> Path:
+    """Regimes over (F_N, F_T) [N], or over (F_N, r) with ``yaxis = "r"``."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5.6, 4.4))
+    y_of = (lambda p: p.r) if yaxis == "r" else (lambda p: p.F_T)
+    for regime, color in REGIME_COLORS.items():
+        sel = [p for p in points if p.regime == regime]
+        if sel:
+            ax.scatter([p.F_N for p in sel], [y_of(p) for p in sel], c=color, s=46, marker="s",
+                       label=regime.replace("_", " "), edgecolors="none")
+    fn = np.array([p.F_N for p in points])
+    x = np.linspace(0, fn.max() * 1.05, 50)
+    if yaxis == "r":
+        ax.axhline(1.0, color="k", ls="--", lw=1, label="r = 1")
+        ax.set_ylabel("r = F_T / (mu F_N) [-]")
+    else:
+        ax.plot(x, mu * x, "k--", lw=1, label="r = 1: F_T = mu F_N")
+        ax.set_ylabel("F_T [N]")
+    ax.set_xlabel("F_N [N]")
+    ax.set_xlim(0, None)
+    ax.set_ylim(0, None)
+    ax.set_title(title or "regime map", fontsize=10)
+    ax.legend(fontsize=7, loc="upper left")
+    ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def plot_overview(results: dict, path: Path) -> Path:
+    """Four panels: x(t) of e1..e5 for the literal cases and the reading (seed Fig. 2 style)."""
+    plt = _plt()
+    names = ["seed000_340gf", "seed000_280gf", "seed000_reading_4p6N_340gf", "seed000_spring_drive_280gf"]
+    titles = ["literal 340 gf, F_T = 6.9 N", "literal 280 gf, F_T = 6.9 N",
+              "reading: 340 gf, F_T = 4.6 N", "280 gf, spring drive 20 mm/s"]
+    fig, axes = plt.subplots(2, 2, figsize=(10, 6.4))
+    for ax, name, title in zip(axes.flat, names, titles):
+        res = results.get(name)
+        if res is None:
+            ax.set_visible(False)
+            continue
+        m, tr = res.model, res.trajectory
+        X = res.positions()
+        for node in m.contact_nodes:
+            ax.plot(tr.t, 1e3 * (X[:, node, 0] - X[0, node, 0]), lw=1.1, label=m.node_names[node])
+        s = res.summary
+        ratio = "" if "spring" in name else f" (r = {s['r']:.2f})"
+        ax.set_title(f"{title}\n-> {s['regime'].replace('_', ' ')}{ratio}", fontsize=9)
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("x displacement [mm]")
+        if name in ("seed000_340gf", "seed000_280gf"):  # metres of sliding: log scale
+            ax.set_yscale("symlog", linthresh=1.0)
+        ax.grid(alpha=0.3)
+    axes.flat[0].legend(ncol=5, fontsize=7)
+    fig.tight_layout()
+    return _save(fig, path, dpi=120)

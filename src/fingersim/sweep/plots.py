@@ -78,7 +78,7 @@ def _axis(values) -> tuple[np.ndarray, list[str] | None]:
 
 
 def _categories(values) -> tuple[list[str], dict[str, str]]:
-    from fingersim.post.regime_map import REGIME_COLORS
+    from fingersim.post.lumped_plots import REGIME_COLORS
 
     cats = [c for c in REGIME_COLORS if c in set(values)] + sorted(set(values) - set(REGIME_COLORS))
     cmap = pyplot().get_cmap("tab10")

@@ -103,7 +103,7 @@ def test_run_name_template_names_each_case(sweep_file):
 
 
 def test_the_study_sweep_gives_the_six_shipped_cases():
-    from fingersim.post.study import STUDIES
+    from fingersim.studies.skin_recovery import STUDIES
 
     plan = load_sweep("seed001_study")
     assert [p.case.name for p in plan.points] == STUDIES["seed001"]

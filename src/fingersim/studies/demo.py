@@ -5,7 +5,7 @@ F_T = 6.9 N. Momentum balance forbids both (mu F_N < F_T in both cases). The dem
 literal cases, the reading F_T = 4.6 N that reproduces the qualitative picture at 340 gf, and a
 spring-driven load that gives uniform sliding, and writes a table that puts them side by side.
 
-Seed 001 (the FE fingertip): the materials x skin thickness study of :mod:`fingersim.post.study`
+Seed 001 (the FE fingertip): the materials x skin thickness study of :mod:`fingersim.studies.skin_recovery`
 on the default meshes (about 30-40 s for the six runs at the time of writing), its table beside
 the seed's findings, in ``<out>/seed001/``.
 
@@ -19,7 +19,13 @@ from typing import Callable
 
 import numpy as np
 
-from fingersim.results.io import atomic_path, write_json, write_text
+from fingersim.api import run, shipped_case
+from fingersim.errors import SimulationError
+from fingersim.post.lumped_plots import plot_map, plot_overview
+from fingersim.results.io import write_json, write_text
+from fingersim.studies.regime_map import regime_map, write_map_table
+from fingersim.studies.skin_recovery import STUDIES, run_study
+from fingersim.sweep.cluster import local_cluster, local_cores
 
 SEED000 = [
     ("seed000_340gf", "stick-slip, then stop"),
@@ -34,8 +40,6 @@ def run_demo(out: Path, progress: Callable[[int, int, str], None] | None = None,
              map_points: int = 7, seed001: bool = True, seed001_quick: bool = False, **where) -> list[str]:
     """The demo into ``out``. ``where`` chooses the cluster of the map and the study as for
     :func:`fingersim.sweep.run_sweep` (default: one local cluster for both)."""
-    from fingersim.sweep.cluster import local_cluster, local_cores
-
     if where:
         return _run_demo(out, progress, map_points, seed001, seed001_quick, where)
     executor = local_cluster(local_cores())
@@ -46,14 +50,8 @@ def run_demo(out: Path, progress: Callable[[int, int, str], None] | None = None,
 
 
 def _run_demo(out: Path, progress, map_points: int, seed001: bool, seed001_quick: bool, where: dict) -> list[str]:
-    from fingersim.api import run, shipped_case
-    from fingersim.errors import SimulationError
-    from fingersim.post.regime_map import plot_map, regime_map, write_map_table
-
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    from fingersim.post.study import STUDIES
-
     n001 = len(STUDIES["seed001"]) if seed001 else 0
     total = len(SEED000) + 1 + n001
     rows = []
@@ -84,7 +82,7 @@ def _run_demo(out: Path, progress, map_points: int, seed001: bool, seed001_quick
     write_map_table(pts, out / "regime_map" / "regime_map.csv")
     plot_map(pts, base.contact.mu, out / "regime_map" / "regime_map.png",
              title="seed 000 lattice: regime over F_N x F_T (mu = 1.5, 1 s)")
-    overview(results, out / "seed000_overview.png")
+    plot_overview(results, out / "seed000_overview.png")
     write_json(out / "seed000_comparison.json", {"rows": rows})
     lines = [f"{'case':30s} {'seed claims':40s} {'fingersim':22s} {'r':>6s} {'a [m/s^2]':>10s}"]
     for r in rows:
@@ -105,45 +103,7 @@ def _run_demo(out: Path, progress, map_points: int, seed001: bool, seed001_quick
 
 def _seed001(out: Path, progress, total: int, quick: bool, where: dict) -> list[str]:
     """The seed 001 study (FE fingertip) in ``out/seed001``: its table and verdicts."""
-    from fingersim.post.study import STUDIES, run_study
-
     done = total - len(STUDIES["seed001"])
     cb = (lambda p: progress(done + p.done, total, p.last or "seed001")) if progress else None
     res = run_study("seed001", out / "seed001", quick=quick, progress=cb, **where)
     return res.lines + [f"wrote {out}/seed001/ (study.csv, study.png, one directory per run)"]
-
-
-def overview(results: dict, path: Path) -> Path:
-    """Four panels: x(t) of e1..e5 for the literal cases and the reading (seed Fig. 2 style)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    names = ["seed000_340gf", "seed000_280gf", "seed000_reading_4p6N_340gf", "seed000_spring_drive_280gf"]
-    titles = ["literal 340 gf, F_T = 6.9 N", "literal 280 gf, F_T = 6.9 N",
-              "reading: 340 gf, F_T = 4.6 N", "280 gf, spring drive 20 mm/s"]
-    fig, axes = plt.subplots(2, 2, figsize=(10, 6.4))
-    for ax, name, title in zip(axes.flat, names, titles):
-        res = results.get(name)
-        if res is None:
-            ax.set_visible(False)
-            continue
-        m, tr = res.model, res.trajectory
-        X = res.positions()
-        for node in m.contact_nodes:
-            ax.plot(tr.t, 1e3 * (X[:, node, 0] - X[0, node, 0]), lw=1.1, label=m.node_names[node])
-        s = res.summary
-        ratio = "" if "spring" in name else f" (r = {s['r']:.2f})"
-        ax.set_title(f"{title}\n-> {s['regime'].replace('_', ' ')}{ratio}", fontsize=9)
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel("x displacement [mm]")
-        if name in ("seed000_340gf", "seed000_280gf"):  # metres of sliding: log scale
-            ax.set_yscale("symlog", linthresh=1.0)
-        ax.grid(alpha=0.3)
-    axes.flat[0].legend(ncol=5, fontsize=7)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=120, format="png")
-    plt.close(fig)
-    return path

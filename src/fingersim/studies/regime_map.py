@@ -15,6 +15,7 @@ from __future__ import annotations
 import csv
 import io
 import logging
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
@@ -23,18 +24,10 @@ import numpy as np
 
 from fingersim.case.lumped import LumpedCase
 from fingersim.errors import CaseError
-from fingersim.results.io import atomic_path, write_text
+from fingersim.results.io import write_text
+from fingersim.sweep import parse_sweep, run_sweep
 
 log = logging.getLogger(__name__)
-
-REGIME_COLORS = {
-    "no_slip": "#4c72b0",
-    "stick_slip_then_stop": "#55a868",
-    "steady_sliding": "#8172b2",
-    "accelerating": "#c44e52",
-    "failed": "#999999",
-}
-
 
 def bone_load_index(case: LumpedCase) -> int:
     """The load that the map varies: the first constant load on the bone (or on any node)."""
@@ -72,8 +65,6 @@ def map_sweep(base: LumpedCase, pairs: Sequence[tuple[float, float]], record_eve
               name: str = "regime_map"):
     """The map as a sweep plan: one point per (F_N, F_T) [N] pair, a zip design over the bone
     load's ``fx`` = F_T and ``fy`` = -F_N. Raises CaseError (e.g. a load the case refuses)."""
-    from fingersim.sweep import parse_sweep
-
     i = bone_load_index(base)
     if not pairs:
         raise CaseError("map", [], "empty map: give at least one (F_N, F_T) point")
@@ -103,10 +94,6 @@ def map_points(base: LumpedCase, pairs: Sequence[tuple[float, float]], progress:
     like :func:`fingersim.sweep.run_sweep` (``client``, ``scheduler``, ``workers``; default a
     local cluster). Returns the points in the order of ``pairs``.
     """
-    import tempfile
-
-    from fingersim.sweep import run_sweep
-
     plan = map_sweep(base, pairs, record_every)
     if out is None:
         with tempfile.TemporaryDirectory(prefix="fingersim-map-") as tmp:
@@ -145,38 +132,4 @@ def write_map_table(points: list[MapPoint], path: Path) -> Path:
         w.writerow([f"{p.F_N:.6g}", f"{p.F_T:.6g}", f"{p.r:.6g}", p.regime, f"{p.final_velocity:.6g}",
                     f"{p.slip_distance:.6g}", p.episodes, f"{p.max_rotation:.4g}", p.note])
     write_text(path, buf.getvalue())
-    return path
-
-
-def plot_map(points: list[MapPoint], mu: float, path: Path, title: str = "", yaxis: str = "F_T") -> Path:
-    """Regimes over (F_N, F_T) [N], or over (F_N, r) with ``yaxis = "r"``."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(5.6, 4.4))
-    y_of = (lambda p: p.r) if yaxis == "r" else (lambda p: p.F_T)
-    for regime, color in REGIME_COLORS.items():
-        sel = [p for p in points if p.regime == regime]
-        if sel:
-            ax.scatter([p.F_N for p in sel], [y_of(p) for p in sel], c=color, s=46, marker="s",
-                       label=regime.replace("_", " "), edgecolors="none")
-    fn = np.array([p.F_N for p in points])
-    x = np.linspace(0, fn.max() * 1.05, 50)
-    if yaxis == "r":
-        ax.axhline(1.0, color="k", ls="--", lw=1, label="r = 1")
-        ax.set_ylabel("r = F_T / (mu F_N) [-]")
-    else:
-        ax.plot(x, mu * x, "k--", lw=1, label="r = 1: F_T = mu F_N")
-        ax.set_ylabel("F_T [N]")
-    ax.set_xlabel("F_N [N]")
-    ax.set_xlim(0, None)
-    ax.set_ylim(0, None)
-    ax.set_title(title or "regime map", fontsize=10)
-    ax.legend(fontsize=7, loc="upper left")
-    ax.grid(alpha=0.3)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=130, bbox_inches="tight", format="png")
-    plt.close(fig)
     return path

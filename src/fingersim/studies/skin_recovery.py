@@ -30,13 +30,20 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import logging
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
+from fingersim.api import load_case
+from fingersim.case.toml import read_toml
+from fingersim.errors import CaseError
+from fingersim.post.fe_metrics import study_row
+from fingersim.post.fe_plots import study_figure
 from fingersim.results.io import write_json, write_text
+from fingersim.sweep import parse_sweep, run_sweep, shipped_sweep_path
 
 log = logging.getLogger(__name__)
 
@@ -93,16 +100,10 @@ class StudyResult:
 
 def study_plan(name: str, quick: bool = False):
     """The study's sweep plan, every case validated (quick: meshes coarsened by QUICK_REFINEMENT)."""
-    import tomllib
-
-    from fingersim.api import load_case
-    from fingersim.errors import CaseError
-    from fingersim.sweep import parse_sweep, shipped_sweep_path
-
     if name not in STUDIES:
         raise CaseError("study", name, f"one of: {', '.join(STUDIES)}")
     path = shipped_sweep_path(STUDY_SWEEPS[name])
-    data = tomllib.loads(path.read_text(encoding="utf-8"))
+    data = read_toml(path, "sweep file")
     if quick:
         base = load_case(data["base"])
         data.setdefault("set", {})["geometry.refinement"] = base.geometry.refinement * QUICK_REFINEMENT
@@ -125,12 +126,6 @@ def run_study(name: str, out: Path, quick: bool = False, progress: Callable | No
     that fails numerically is written up to its last converged increment and tabulated with its
     status; the others go on.
     """
-    import json
-
-    from fingersim.post.fe_metrics import study_row
-    from fingersim.post.fe_plots import study_figure
-    from fingersim.sweep import run_sweep
-
     out = Path(out)
     plan = study_plan(name, quick)
     t_study = time.perf_counter()
