@@ -19,8 +19,9 @@ in the seed (brief, [P]); both readings are reported:
 * ``"unload_start"``: ``t_ref = t_unload_start`` (6 s), the strain when unloading begins;
 * ``"release"``: ``t_ref = t_release`` (7 s), the strain when the force reaches zero.
 
-``None`` with a reason when the strain never falls below the threshold within the run, when the
-run ends before ``t_release``, or when the reference strain is zero.
+``None`` with a reason when the strain never falls below the threshold within the run, or when
+the run ends before ``t_release``. A reference strain that is zero to round-off against the run's
+peak (an elastic skin at its release) has nothing to recover: recovery time 0 s, with the reason.
 
 Residual strain: ``LE22(t_release + residual_delay)`` (10 s after release), interpolated; ``None``
 with a reason if the run ends earlier. Hold creep: ``LE22(t_unload_start) - LE22(t_load_end)``
@@ -36,7 +37,8 @@ import numpy as np
 
 from fingersim.case.fe import phases
 
-READINGS = ("unload_start", "release")  # the two readings of the recovery reference instant
+READINGS = ("unload_start", "release")
+ROUND_OFF = 1e-9  # [-] a strain this small against the run's peak is zero (an elastic skin's at release)  # the two readings of the recovery reference instant
 
 UNITS = {
     # protocol
@@ -189,8 +191,12 @@ def recovery_time(t, le22, t_release: float = 7.0, t_ref: float | None = None, f
     if ref is None:
         return none(f"the run ({t[0]:g} s to {t[-1]:g} s) does not reach the reference instant t_ref = {t_ref:g} s")
     thr = fraction * abs(ref)
-    if thr == 0.0:
-        return none(f"LE22(t_ref = {t_ref:g} s) = 0: no strain to recover from", ref, thr)
+    peak = float(np.max(np.abs(y)))
+    if abs(ref) <= ROUND_OFF * peak or peak == 0.0:
+        # nothing left at the reference instant (an elastic skin at its release): recovered at once
+        return Recovery(0.0, float(t_release), t_ref, ref, thr, float(t_release), float(fraction),
+                        f"|LE22(t_ref = {t_ref:g} s)| = {abs(ref):.3g} is zero to round-off (peak {peak:.3g}): "
+                        "nothing to recover")
     y_rel = value_at(t, y, t_release)
     if y_rel is None:
         return none(f"the run ends at {t[-1]:g} s, before the release at {t_release:g} s", ref, thr)

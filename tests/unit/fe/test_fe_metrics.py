@@ -125,7 +125,8 @@ def test_no_recovery_within_the_run_gives_none_with_a_reason():
     r = recovery_time(short, creep_strain(short), 7.0, 3.0)
     assert r.time is None and "before the release" in r.reason
     zero = np.zeros_like(t)
-    assert "no strain" in recovery_time(t, zero).reason
+    r = recovery_time(t, zero)
+    assert r.time == 0.0 and "nothing to recover" in r.reason
 
 
 def test_recovery_refuses_bad_input():
@@ -239,3 +240,17 @@ def test_fe_summary_without_frames_and_with_another_protocol():
     assert s["peak_CPRESS"] is None and s["peak_CPRESS_reason"]
     assert s["sensors"]["surface"]["residual_LE22"] == pytest.approx(-A * math.exp(-15 / TAU))
     assert s["wall_time"] is None and s["frames"] == 0
+
+
+def test_an_elastic_skin_has_recovered_at_release():
+    """The strain of an elastic skin follows the load: at release it is zero to round-off, so the
+    release reading's recovery time is 0 s (not 'never'), and so is the unloading-start reading's."""
+    from fingersim.post.fe_metrics import recovery_time
+
+    t = np.linspace(0.0, 17.0, 341)
+    le = -0.2 * np.interp(t, [0, 1, 6, 7, 17], [0, 1, 1, 0, 0]) + 1e-15 * np.sin(t)
+    r = recovery_time(t, le, t_release=7.0, t_ref=7.0)
+    assert r.time == 0.0 and "round-off" in r.reason
+    assert recovery_time(t, le, t_release=7.0, t_ref=6.0).time == 0.0
+    visco = le - 0.01 * np.where(t >= 6.0, np.exp(-(t - 6.0) / 2.0), 0.0)  # still strained at release
+    assert recovery_time(t, visco, t_release=7.0, t_ref=7.0).time > 0.0
