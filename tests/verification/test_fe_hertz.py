@@ -40,10 +40,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from fingersim.engine.fe.procedure import GAP_TOL, FEModel, StepSettings, run_procedure
+from fingersim.engine.fe.procedure import GAP_TOL, StepSettings, run_procedure
 from fingersim.engine.fe.run import tributary_areas
 from fingersim.materials import Ogden
 from fingersim.model.fe.mesh import Mesh
+from fingersim.model.fe.model import FEModel
 
 R, W, H, T = 10e-3, 5e-3, 5e-3, 0.01  # crown radius, layer width and height, slice [m]
 MU, NU = 1e6, 0.3

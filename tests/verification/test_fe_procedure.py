@@ -37,13 +37,14 @@ import numpy as np
 import pytest
 
 from fingersim.case import parse_case
-from fingersim.engine.fe.procedure import GAP_TOL, RELEASED, FEModel, StepSettings, run_procedure
+from fingersim.engine.fe.procedure import GAP_TOL, StepSettings, run_procedure
 from fingersim.engine.fe.run import run_fe_model
 from fingersim.errors import CaseError
 from fingersim.materials import load_material
 from fingersim.model.fe.build import build_fe_model
 from fingersim.model.fe.io import with_sensors
 from fingersim.model.fe.mesh import Mesh
+from fingersim.model.fe.model import RELEASED, FEModel
 from fingersim.model.fe.geometry import rectangle_mesh as rect_mesh  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).parent))

@@ -10,7 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fingersim.engine.fe.procedure import FEModel, FEState, predicted_contact
+from fingersim.engine.fe.procedure import FEState, predicted_contact
+from fingersim.model.fe.model import FEModel
 
 DIST = np.linspace(0.0, 4e-3, 161)  # (m,) [m] node distances from the apex, 25 um apart
 

@@ -52,39 +52,13 @@ from fingersim.engine.fe.assembly import Assembler
 from fingersim.engine.fe.elements import extrapolate
 from fingersim.engine.fe.sparse import FreeDofSystem, LinearSolver, csr_pattern
 from fingersim.errors import SimulationError
+from fingersim.model.fe.model import DISP_CONTROL, FORCE_CONTROL, RELEASED, FEModel
 
 log = logging.getLogger(__name__)
 
 GAP_TOL = 1e-9  # [m] penetration allowed to an inactive surface node
 SET_UPDATE_RESIDUAL = 0.1  # [-] x the force scale: residual below which Newton may change the set
 _GEO_WEIGHT = 1e6  # [N/m] weight of the constraint rows (gaps) in the residual norm
-FORCE_CONTROL, DISP_CONTROL, RELEASED = 0, 1, 2
-
-
-@dataclass(frozen=True)
-class FEModel:
-    """Everything constant in a run: mesh, material law, boundary conditions, plate, protocol."""
-
-    mesh: object  # Mesh
-    material: object  # Ogden | Prony
-    thickness: float  # [m] out-of-plane
-    formulation: str
-    fixed: np.ndarray  # (k,) DOFs held at zero (base, bone, symmetry x)
-    surface: np.ndarray  # (m,) contact candidate nodes (their y DOF is free)
-    h0: float  # [m] plate height at t = 0 (touching the highest surface node)
-    control: str  # "force" | "displacement"
-    amp_time: np.ndarray  # (p,) [s]
-    amp_value: np.ndarray  # (p,) [N] or [m]
-    duration: float  # [s]
-    sensors: dict  # name -> node
-
-    def plate_target(self, t: float) -> float:
-        return float(np.interp(t, self.amp_time, self.amp_value))
-
-    def mode(self, t: float) -> int:
-        if self.control == "displacement":
-            return DISP_CONTROL
-        return FORCE_CONTROL if self.plate_target(t) > 0.0 else RELEASED
 
 
 @dataclass

@@ -11,6 +11,7 @@ import numpy as np
 
 from fingersim.case.fe import FECase
 from fingersim.errors import CaseError
+from fingersim.model.fe.model import FEModel
 
 
 def build_mesh(case: FECase):
@@ -44,8 +45,6 @@ def build_material(case: FECase):
 
 
 def build_fe_model(case: FECase, mesh=None, material=None):
-    from fingersim.engine.fe.procedure import FEModel
-
     mesh = build_mesh(case) if mesh is None else mesh
     material = build_material(case) if material is None else material
     ns = mesh.node_sets

@@ -1,0 +1,56 @@
+r"""The immutable FE model of one run: mesh, material law, supports, plate and load protocol.
+
+The plate is rigid, flat and frictionless, at height ``h0 + d(t)`` (``d`` its U2 [m], negative
+= down; ``h0`` the highest contact candidate at t = 0). Its amplitude is piecewise linear::
+
+    target(t) = interp(t, amp_time, amp_value)      [N] (force control) or [m] (displacement)
+
+and the plate's control mode at time t is one of :data:`CONTROL_MODES`: displacement control
+throughout when ``control == "displacement"``; under force control the plate pushes with
+``F(t) > 0`` (:data:`FORCE_CONTROL`) and is released once ``F(t) = 0`` (:data:`RELEASED`: it
+follows the surface at zero force). The mutable state of a run (displacements, Prony history,
+the active contact set) lives in :class:`fingersim.engine.fe.state.FEState`.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fingersim.materials import Ogden, Prony
+from fingersim.model.fe.mesh import Mesh
+
+FORCE_CONTROL, DISP_CONTROL, RELEASED = 0, 1, 2
+CONTROL_MODES = {FORCE_CONTROL: "force", DISP_CONTROL: "displacement", RELEASED: "released"}
+
+
+@dataclass(frozen=True)
+class FEModel:
+    """Everything constant in a run: mesh, material law, boundary conditions, plate, protocol."""
+
+    mesh: Mesh
+    material: Ogden | Prony
+    thickness: float  # [m] out-of-plane
+    formulation: str  # "standard" | "fbar" (see fingersim.engine.fe.assembly)
+    fixed: np.ndarray  # (k,) int DOFs held at zero (base, bone, symmetry x)
+    surface: np.ndarray  # (m,) int contact candidate nodes (their y DOF is free)
+    h0: float  # [m] plate height at t = 0 (touching the highest surface node)
+    control: str  # "force" | "displacement"
+    amp_time: np.ndarray  # (p,) [s] amplitude breakpoints
+    amp_value: np.ndarray  # (p,) [N] (force control) or [m] (displacement control)
+    duration: float  # [s] step time
+    sensors: dict[str, int]  # name -> node index
+
+    def plate_target(self, t: float) -> float:
+        """The amplitude at ``t`` [s]: plate force [N] or plate U2 [m]."""
+        return float(np.interp(t, self.amp_time, self.amp_value))
+
+    def mode(self, t: float) -> int:
+        """The plate's control mode at ``t`` [s] (one of :data:`CONTROL_MODES`)."""
+        if self.control == "displacement":
+            return DISP_CONTROL
+        return FORCE_CONTROL if self.plate_target(t) > 0.0 else RELEASED
+
+    def segment(self, t: float) -> int:
+        """Index k of the amplitude segment (t_k-1, t_k] holding ``t`` [s] (0 for t = 0)."""
+        return int(np.searchsorted(self.amp_time, t * (1 - 1e-12) - 1e-15, side="left"))
