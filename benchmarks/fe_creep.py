@@ -49,7 +49,7 @@ from pathlib import Path
 
 
 def available_backend(requested: str) -> str:
-    from fingersim.engine.fe.procedure import default_backend
+    from fingersim.engine.fe.linear import default_backend
 
     return default_backend() if requested == "auto" else requested
 

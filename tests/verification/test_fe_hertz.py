@@ -40,7 +40,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from fingersim.engine.fe.procedure import GAP_TOL, StepSettings, run_procedure
+from fingersim.engine.fe.contact import GAP_TOL
+from fingersim.engine.fe.procedure import StepSettings, run_procedure
 from fingersim.engine.fe.run import tributary_areas
 from fingersim.materials import Ogden
 from fingersim.model.fe.mesh import Mesh

@@ -37,7 +37,8 @@ import numpy as np
 import pytest
 
 from fingersim.case import parse_case
-from fingersim.engine.fe.procedure import GAP_TOL, StepSettings, run_procedure
+from fingersim.engine.fe.contact import GAP_TOL
+from fingersim.engine.fe.procedure import StepSettings, run_procedure
 from fingersim.engine.fe.run import run_fe_model
 from fingersim.errors import CaseError
 from fingersim.materials import load_material

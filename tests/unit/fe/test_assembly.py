@@ -181,8 +181,6 @@ def test_free_dof_system_blocks():
     np.testing.assert_array_equal(fs.K_ff(res.data).toarray(), K[np.ix_(free, free)])
     xc = np.arange(len(fs.fixed), dtype=float)
     np.testing.assert_allclose(fs.K_fc_dot(res.data, xc), K[np.ix_(free, fs.fixed)] @ xc, rtol=1e-13)
-    full = fs.expand(np.ones(fs.n_free), -2.0)
-    assert np.all(full[fs.fixed] == -2.0) and np.all(full[free] == 1.0)
     with pytest.raises(CaseError):
         FreeDofSystem(a.pattern, [a.n_dof])
 

@@ -1,4 +1,4 @@
-"""The contact-zone predictor of the FE procedure (``predicted_contact``): a power law of the load.
+"""The contact-zone predictor of the FE procedure (``predictor.predicted_contact``): a power law of the load.
 
 Only the starting active set of an increment comes from it (the exact active-set test at
 convergence decides the answer), so what is checked is the prediction itself: for a contact whose
@@ -10,7 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fingersim.engine.fe.procedure import FEState, predicted_contact
+from fingersim.engine.fe.predictor import predicted_contact
+from fingersim.engine.fe.state import FEState
 from fingersim.model.fe.model import FEModel
 
 DIST = np.linspace(0.0, 4e-3, 161)  # (m,) [m] node distances from the apex, 25 um apart

@@ -12,8 +12,28 @@ import time as _time
 
 import numpy as np
 
-from fingersim.engine.fe.procedure import RELEASED, StepSettings, point_output, run_procedure, sensor_values
+from fingersim.engine.fe.elements import element_type
+from fingersim.engine.fe.procedure import run_procedure
 from fingersim.errors import SimulationError
+
+
+def point_output(solver, state_prev_visc, state, dt: float, scratch, assembler=None):
+    """(LE, S) at the integration points (ne, nq, 4) for a converged state. ``assembler``: one
+    over a subset of the elements (same mesh and material; the other rows are NaN), default
+    the solver's (all elements)."""
+    asm = solver.asm if assembler is None else assembler
+    if asm.viscous:
+        return asm.output(state.u, dt=dt, state_old=state_prev_visc, state_new=scratch)
+    return asm.output(state.u)
+
+
+def sensor_values(mesh, le_pts: np.ndarray, s_pts: np.ndarray, node: int) -> tuple[float, float]:
+    """LE22 [-] and S22 [Pa] at a node: extrapolated from each element containing it, averaged."""
+    elems, local = np.nonzero(mesh.elements == node)
+    et = element_type(mesh.kind)
+    le = np.einsum("aq,eqk->eak", et.extrapolation, le_pts[elems])
+    sg = np.einsum("aq,eqk->eak", et.extrapolation, s_pts[elems])
+    return float(np.mean(le[np.arange(len(elems)), local, 1])), float(np.mean(sg[np.arange(len(elems)), local, 1]))
 
 
 def tributary_areas(mesh, surface: np.ndarray, thickness: float) -> np.ndarray:
@@ -36,7 +56,7 @@ def tributary_areas(mesh, surface: np.ndarray, thickness: float) -> np.ndarray:
     return w[surface] * thickness
 
 
-def run_fe_model(model, settings: StepSettings, frame_times, progress=None, backend: str = "auto"):
+def run_fe_model(model, settings, frame_times, progress=None, backend: str = "auto"):
     """Returns (FEHistory, [FEFrame], info dict). SimulationError carries the partial history."""
     from fingersim.results.fe import FEFrame, FEHistory, tensor_shear
 
@@ -62,6 +82,7 @@ def run_fe_model(model, settings: StepSettings, frame_times, progress=None, back
             cache["asm"] = Assembler(mesh, model.material, thickness=model.thickness, formulation=model.formulation,
                                      j0=a.j0, elements=elems, pattern=a.pattern)
             cache["solver"] = solver
+            cache["scratch"] = a.new_state()
         return cache["asm"]
 
     def on_increment(state, f, rec, mode, solver):
@@ -78,10 +99,11 @@ def run_fe_model(model, settings: StepSettings, frame_times, progress=None, back
         rows["cb"].append(rec.cutbacks)
         old = prev["visc"] if prev["visc"] is not None else state.visc
         is_frame = any(abs(state.t - tf) <= 1e-9 * max(1.0, tf) for tf in wanted) or (state.t == 0.0 and 0.0 in wanted)
+        sub = sensor_asm(solver)
         if is_frame:
-            le, sg = point_output(solver, old, state, rec.dt)
+            le, sg = point_output(solver, old, state, rec.dt, cache["scratch"])
         else:  # only the elements around the sensors: the other rows are not read
-            le, sg = point_output(solver, old, state, rec.dt, assembler=sensor_asm(solver))
+            le, sg = point_output(solver, old, state, rec.dt, cache["scratch"], assembler=sub)
         for n in names:
             node = model.sensors[n]
             le22, s22 = sensor_values(mesh, le, sg, node)

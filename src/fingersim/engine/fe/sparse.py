@@ -187,6 +187,11 @@ class FreeDofSystem:
         """(indptr, indices) of ``K_ff``: fixed for the lifetime of this object."""
         return self._ff[0], self._ff[1]
 
+    @property
+    def ff_gather(self) -> np.ndarray:
+        """(nnz(K_ff),) int: position in the full ``data`` of each ``K_ff`` entry (CSR order)."""
+        return self._ff[2]
+
     def K_ff(self, data: np.ndarray) -> sp.csr_matrix:
         """``K_ff`` (n_free, n_free) [N/m] from the full ``data`` (a new data array, same pattern each call)."""
         indptr, indices, gather = self._ff
@@ -200,12 +205,6 @@ class FreeDofSystem:
         m = sp.csr_matrix((data[gather], indices, indptr), shape=(self.n_free, len(self.fixed)), copy=False)
         return m @ np.asarray(x_fixed, dtype=float)
 
-    def expand(self, x_free: np.ndarray, x_fixed=0.0) -> np.ndarray:
-        """Full (n_dof,) vector from free values (n_free,) and fixed values (n_fixed,) or a scalar."""
-        out = np.empty(self.pattern.n_dof)
-        out[self.free] = x_free
-        out[self.fixed] = x_fixed
-        return out
 
 
 # ----------------------------------------------------------------------------------------------
