@@ -8,14 +8,14 @@ Run with the project's interpreter::
 
 The seed protocol: plate force 0 -> 10 N over 0-1 s, hold to 6 s, release over 6-7 s, free
 recovery to 17 s (the case defaults), out-of-plane thickness 10 mm, on the 3 mm uniform-skin
-fingertip; the mesh of each size is ``FingertipGeometry.for_dof(n, skin_thickness=3e-3)``
+fingertip; the mesh of each size is ``geometry_for_dof(n, skin_thickness="3 mm", n_through=4)``
 (its ``refinement`` and ``n_through`` go into the case). Each run goes through
-``build_fe_model`` + ``run_fe_model`` as ``fingersim run`` does (histories, sensor output and
+``build_fe_model`` + ``fingersim.engine.fe.run`` as ``fingersim run`` does (histories, sensor output and
 frames recorded), with the linear solver ``--backend``: ``auto`` takes ``pardiso`` where
 ``py-mkl-pardiso`` imports (MKL PARDISO, analysis kept per pattern), else ``splu`` (SuperLU with
 the ordering kept per pattern).
 
-Figures per run: the wall time of the step (``run_fe_model``'s clock: procedure and
+Figures per run: the wall time of the step (the engine's ``wall_time``: procedure and
 recording, not the mesh build or the JIT), increments, Newton iterations (accepted attempts),
 factorisations (all attempts, cutbacks included), and the shares of the wall time spent in
 the assembly (internal force + tangent) and in the factorisation + solves. With ``--repeat``
@@ -43,37 +43,34 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import subprocess
 import sys
 import time
 from pathlib import Path
 
+from fingersim.case.io import parse_case
+from fingersim.engine.fe.linear import default_backend
+from fingersim.engine.fe.run import run_fe_model
+from fingersim.model.fe.build import build_fe_model
+from fingersim.model.fe.geometry import geometry_for_dof
+
+sys.path.insert(0, str(Path(__file__).parent / "peers"))
+from fe_peer_problem import run_comparison  # noqa: E402
+
 
 def available_backend(requested: str) -> str:
-    from fingersim.engine.fe.linear import default_backend
-
     return default_backend() if requested == "auto" else requested
 
 
 def one_run(dof: int, material: str, backend: str) -> dict:
-    from fingersim.case.io import parse_case
-    from fingersim.engine.fe.procedure import StepSettings
-    from fingersim.engine.fe.run import run_fe_model
-    from fingersim.model.fe.build import build_fe_model
-    from fingersim.model.fe.geometry import FingertipGeometry
-
-    g = FingertipGeometry.for_dof(dof, skin_thickness=3e-3)
-    geo = {"skin_thickness": "3 mm", "refinement": g.refinement, "out_of_plane_thickness": "10 mm"}
-    if g.n_through is not None:
-        geo["n_through"] = g.n_through
+    g = geometry_for_dof(dof, skin_thickness="3 mm", n_through=4)
+    geo = {"skin_thickness": "3 mm", "refinement": g.refinement, "n_through": g.n_through,
+           "out_of_plane_thickness": "10 mm"}
     case = parse_case({"engine": "fe", "geometry": geo, "material": {"name": material}})
     model = build_fe_model(case)
-    p = case.procedure
-    settings = StepSettings(initial_increment=p.initial_increment, min_increment=p.min_increment,
-                            max_increment=p.max_increment, cetol=p.cetol, max_iterations=p.max_iterations,
-                            tolerance=p.tolerance, line_search=p.line_search)
     frames = [0.0] + list(case.output.frames)
     t0 = time.perf_counter()
-    history, _, info = run_fe_model(model, settings, frames, backend=backend)
+    history, _, info = run_fe_model(model, case.procedure, frames, backend=backend)
     outer = time.perf_counter() - t0
     wt = info["wall_time"]
     le = history.sensors["surface"]["LE22"] if "surface" in history.sensors else None
@@ -89,8 +86,6 @@ def one_run(dof: int, material: str, backend: str) -> dict:
 
 def dolfinx_version() -> str | None:
     """The version of dolfinx under /usr/bin/python3, or None (absent, or no such interpreter)."""
-    import subprocess
-
     try:
         out = subprocess.run(["/usr/bin/python3", "-c", "import dolfinx; print(dolfinx.__version__)"],
                              capture_output=True, text=True, timeout=60)
@@ -137,9 +132,6 @@ def main(argv=None) -> int:
     if out["dolfinx"] is None:
         print("dolfinx: not importable by /usr/bin/python3, FEniCSx comparison skipped")
     elif not args.no_peer:
-        sys.path.insert(0, str(Path(__file__).parent / "peers"))
-        from fe_peer_problem import run_comparison  # noqa: PLC0415
-
         cmp_ = run_comparison(target_dof=13000, repeat=max(1, args.peer_repeat), backend=backend)
         peer = {"dolfinx_ratio": cmp_["dolfinx_ratio"], "fingersim_peer_wall_time": cmp_["fingersim_wall_time"],
                 "dolfinx_wall_time": cmp_["dolfinx_wall_time"], "peer_n_dof": cmp_["n_dof"],

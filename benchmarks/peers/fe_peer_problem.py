@@ -8,8 +8,8 @@ Run with the project's interpreter (the peer runs under /usr/bin/python3, see
 
 The shared problem
 ------------------
-* Mesh: fingersim's gmsh fingertip, 6-node triangles, ``FingertipGeometry.for_dof(N,
-  skin_thickness=3e-3, element="CPE6")`` through ``parse_case`` + ``build_fe_model`` (so the
+* Mesh: fingersim's gmsh fingertip, 6-node triangles, ``geometry_for_dof(N,
+  skin_thickness="3 mm", element="CPE6", n_through=4)`` through ``parse_case`` + ``build_fe_model`` (so the
   supports, the contact candidates, the plate height and the sensors are fingersim's own:
   base and bone interface held, ``u_x = 0`` on x = 0; sensors ``surface`` and ``above_bone``).
   Out-of-plane thickness 10 mm.
@@ -53,6 +53,13 @@ from pathlib import Path
 
 import numpy as np
 
+from fingersim.case.io import parse_case
+from fingersim.engine.fe.assembly import Assembler
+from fingersim.engine.fe.run import run_fe_model
+from fingersim.materials.viscoelastic import Prony, prony_weights
+from fingersim.model.fe.build import build_fe_model, build_material
+from fingersim.model.fe.geometry import element_areas, geometry_for_dof
+
 SYSTEM_PYTHON = "/usr/bin/python3"
 PEER = Path(__file__).resolve().parent / "dolfinx_creep.py"
 DEFAULT_PLATE_U2 = -0.3166e-3  # [m] fingersim's U2 at t = 1 s under the seed's 10 N (13k DOF, CPE6)
@@ -71,14 +78,9 @@ MATERIAL = "poly74_45_polyurethane"
 def build_case(target_dof: int = 13000, plate_u2: float = DEFAULT_PLATE_U2, protocol: str = "seed",
                material: str = MATERIAL, control: str = "displacement"):
     """The FE case (CPE6, standard formulation, displacement-controlled plate) of the comparison."""
-    from fingersim.case.io import parse_case
-    from fingersim.model.fe.geometry import FingertipGeometry
-
-    g = FingertipGeometry.for_dof(target_dof, skin_thickness=3e-3, element="CPE6")
-    geo = {"skin_thickness": "3 mm", "refinement": g.refinement, "out_of_plane_thickness": "10 mm",
-           "element": "CPE6"}
-    if g.n_through is not None:
-        geo["n_through"] = g.n_through
+    g = geometry_for_dof(target_dof, skin_thickness="3 mm", element="CPE6", n_through=4)
+    geo = {"skin_thickness": "3 mm", "refinement": g.refinement, "n_through": g.n_through,
+           "out_of_plane_thickness": "10 mm", "element": "CPE6"}
     times, shape, frames = PROTOCOLS[protocol]
     plate = {"control": control, "time": times}
     if control == "displacement":
@@ -92,35 +94,20 @@ def build_case(target_dof: int = 13000, plate_u2: float = DEFAULT_PLATE_U2, prot
 
 def build_model(case, elastic: bool = False):
     """fingersim's FEModel of the case (``elastic``: the instantaneous Ogden of the material alone)."""
-    from fingersim.model.fe.build import build_fe_model, build_material
-
     mat = build_material(case)
     if elastic:
         mat = getattr(mat, "instantaneous", mat)
     return build_fe_model(case, material=mat)
 
 
-def settings_of(case):
-    from fingersim.engine.fe.procedure import StepSettings
-
-    p = case.procedure
-    return StepSettings(initial_increment=p.initial_increment, min_increment=p.min_increment,
-                        max_increment=p.max_increment, cetol=p.cetol, max_iterations=p.max_iterations,
-                        tolerance=p.tolerance, line_search=p.line_search)
-
-
 def run_fingersim(case, model, backend: str = "auto"):
     """(history, frames, info) of fingersim's run (``info["wall_time"]``: the procedure only)."""
-    from fingersim.engine.fe.run import run_fe_model
-
-    return run_fe_model(model, settings_of(case), [0.0] + list(case.output.frames), backend=backend)
+    return run_fe_model(model, case.procedure, [0.0] + list(case.output.frames), backend=backend)
 
 
 def write_problem(path, case, model, increment_times, penalty_factor: float = DEFAULT_PENALTY_FACTOR,
                   check_u=None, check_w_iso=None) -> Path:
     """The problem file the peer reads (npz, SI units, fingersim's node numbering)."""
-    from fingersim.materials.viscoelastic import Prony
-
     mat = model.material
     viscous = isinstance(mat, Prony)
     inst = mat.instantaneous if viscous else mat
@@ -225,8 +212,6 @@ def compare(history, peer: dict) -> dict:
 def geometry_checks(model, peer: dict) -> dict:
     """The peer's mesh against fingersim's: area (the P2 cells and their node permutation), the
     node map (dof coordinates vs nodes) and the quadrature element's points."""
-    from fingersim.model.fe.geometry import element_areas
-
     area = float(element_areas(model.mesh).sum())
     return {"area_rel_diff": abs(peer["area"] - area) / area, "node_map_error": peer["node_map_error"],
             "quadrature_check": peer["quadrature_check"]}
@@ -239,9 +224,6 @@ def internal_force_check(model, frames, dt: float = 0.2) -> tuple[np.ndarray, np
     elastic law (w_iso = 1) and, for a Prony material, with the viscous split of a first
     increment dt from rest (zero history: S = S0vol + w_iso S0iso, w_iso = 1 - sum g_i a_i).
     """
-    from fingersim.engine.fe.assembly import Assembler
-    from fingersim.materials.viscoelastic import Prony, prony_weights
-
     mesh, mat = model.mesh, model.material
     fr = max(frames, key=lambda f: float(np.abs(f.u).max()))
     us = [fr.u.ravel().copy(), 2.0 * fr.u.ravel()]

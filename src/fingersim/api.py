@@ -60,17 +60,12 @@ def run(case, progress: Callable[[int, int], None] | None = None, *, check_stabi
 
 def _run_fe(case, progress):
     """The FE fingertip: mesh, material (Drucker-checked), the VISCO procedure, the metrics."""
-    from fingersim.engine.fe.procedure import StepSettings
     from fingersim.engine.fe.run import run_fe_model
     from fingersim.model.fe.build import build_fe_model
     from fingersim.post.fe_metrics import Protocol, fe_summary
     from fingersim.results.fe import FEResult
 
     model = build_fe_model(case)
-    p = case.procedure
-    settings = StepSettings(initial_increment=p.initial_increment, min_increment=p.min_increment,
-                            max_increment=p.max_increment, cetol=p.cetol, max_iterations=p.max_iterations,
-                            tolerance=p.tolerance, line_search=p.line_search)
     chash = case_hash(case)
     warnings: list[str] = []
     protocol = None
@@ -104,7 +99,7 @@ def _run_fe(case, progress):
         return FEResult(case, model.mesh, history, frames, summary, chash, __version__, list(warnings))
 
     try:
-        history, frames, info = run_fe_model(model, settings, frames_t, progress=cb)
+        history, frames, info = run_fe_model(model, case.procedure, frames_t, progress=cb)
     except SimulationError as err:
         if err.partial is not None:
             h, fr = err.partial

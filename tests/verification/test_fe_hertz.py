@@ -40,8 +40,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from fingersim.case.fe import Procedure
 from fingersim.engine.fe.contact import GAP_TOL
-from fingersim.engine.fe.procedure import StepSettings, run_procedure
+from fingersim.engine.fe.procedure import run_procedure
 from fingersim.engine.fe.run import tributary_areas
 from fingersim.materials import Ogden
 from fingersim.model.fe.mesh import Mesh
@@ -145,7 +146,7 @@ def hertz_run():
             levels.append({"F": model.plate_target(state.t), "lam": lam, "x": x, "active": state.active.copy(),
                            "cpress": lam / area})
 
-    run_procedure(model, StepSettings(initial_increment=1.0, max_increment=1.0, cetol=1e9, tolerance=1e-9),
+    run_procedure(model, Procedure(initial_increment="1 s", max_increment="1 s", cetol=1e9, tolerance=1e-9),
                   list(amp_t), on_increment=on_increment)
     assert checks["n"] >= n and len(levels) == n
     return mesh, levels

@@ -23,11 +23,10 @@ import numpy as np
 import pytest
 
 from fingersim.case import parse_case
-from fingersim.engine.fe.procedure import StepSettings
 from fingersim.engine.fe.run import run_fe_model
 from fingersim.materials import Ogden
 from fingersim.model.fe.build import build_fe_model
-from fingersim.model.fe.geometry import FingertipGeometry, fingertip_mesh
+from fingersim.model.fe.geometry import fingertip_mesh, surface_top
 from fingersim.model.fe.io import with_sensors
 
 SKIN = 3e-3  # [m]
@@ -40,21 +39,17 @@ def fingertip_run(rho: float, *, formulation="standard", material=None, force="1
     forces = ["0 N", force, force] if hold else ["0 N", force]
     case = parse_case({
         "engine": "fe", "material": {"name": "gls40_silicone", "formulation": formulation},
-        "geometry": {"skin_thickness": f"{SKIN * 1e3} mm"},
+        "geometry": {"skin_thickness": f"{SKIN * 1e3} mm", "refinement": rho, "n_through": 4},
         "plate": {"time": times, "force": forces},
         "procedure": {"duration": times[-1], "initial_increment": f"{dt} s", "max_increment": f"{dt} s",
-                      "cetol": 1e9}})
-    geo = FingertipGeometry(skin_thickness=SKIN, refinement=rho)
-    mesh = fingertip_mesh(geo)
-    top = geo.surface_top
+                      "cetol": 1e9, "tolerance": 1e-9}})
+    mesh = fingertip_mesh(case.geometry)
+    top = surface_top(case.geometry)
     mesh = with_sensors(mesh, {name: (0.0, top - d) for name, d in SENSORS.items()})
     for name, d in SENSORS.items():  # the same material point in every mesh
         np.testing.assert_allclose(mesh.nodes[mesh.sensors[name]], (0.0, top - d), atol=1e-9 * SKIN)
     model = build_fe_model(case, mesh=mesh, material=material)
-    p = case.procedure
-    settings = StepSettings(initial_increment=p.initial_increment, max_increment=p.max_increment, cetol=p.cetol,
-                            tolerance=1e-9)
-    hist, _, info = run_fe_model(model, settings, [])
+    hist, _, info = run_fe_model(model, case.procedure, [])
     out = {name: hist.sensors[name]["LE22"][-1] for name in SENSORS}
     out["U2"] = hist.plate_U2[-1]
     out["RF2"] = hist.plate_RF2[-1]

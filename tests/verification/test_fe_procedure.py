@@ -36,11 +36,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from fingersim.api import run
 from fingersim.case import parse_case
+from fingersim.case.fe import Procedure
 from fingersim.engine.fe.contact import GAP_TOL
-from fingersim.engine.fe.procedure import StepSettings, run_procedure
+from fingersim.engine.fe.procedure import run_procedure
 from fingersim.engine.fe.run import run_fe_model
-from fingersim.errors import CaseError
+from fingersim.errors import CaseError, SimulationError
 from fingersim.materials import load_material
 from fingersim.model.fe.build import build_fe_model
 from fingersim.model.fe.io import with_sensors
@@ -99,9 +101,10 @@ def reference(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return _REF_CACHE[key]
 
 
-def fixed_steps(h: float, **kw) -> StepSettings:
-    """Every increment h (CETOL off): the step lands on 1, 6, 7 s and the frames on the way."""
-    return StepSettings(initial_increment=h, max_increment=h, min_increment=1e-6, cetol=1e9, tolerance=1e-10, **kw)
+def fixed_steps(h: float) -> Procedure:
+    """Every increment h [s] (CETOL off): the step lands on 1, 6, 7 s and the frames on the way."""
+    return Procedure(initial_increment=f"{h!r} s", max_increment=f"{h!r} s", min_increment="1e-6 s", cetol=1e9,
+                     tolerance=1e-10)
 
 
 def rel_err(fe, ref):
@@ -116,9 +119,9 @@ def rel_err(fe, ref):
 @pytest.mark.parametrize("kind", ["CPE8", "CPE6"])
 def test_force_controlled_creep_and_recovery_matches_the_rate_equations(kind):
     model = block_model(kind)
-    settings = StepSettings(initial_increment=0.01, max_increment=0.02, min_increment=1e-6, cetol=2e-5,
-                            tolerance=1e-10)
-    hist, frames, info = run_fe_model(model, settings, FRAMES)
+    procedure = Procedure(initial_increment="0.01 s", max_increment="0.02 s", min_increment="1e-6 s", cetol=2e-5,
+                          tolerance=1e-10)
+    hist, frames, info = run_fe_model(model, procedure, FRAMES)
     t = hist.t
     l1, l2 = reference(t)
     u2_ref = (l1 - 1.0) * LY
@@ -253,7 +256,7 @@ def test_partial_contact_invariants_at_every_increment():
             seen["active"].append((state.t, int(act.sum())))
         seen["n"] += 1
 
-    run_procedure(model, StepSettings(initial_increment=0.05, max_increment=0.25, tolerance=1e-10), FRAMES,
+    run_procedure(model, Procedure(initial_increment="0.05 s", max_increment="0.25 s", tolerance=1e-10), FRAMES,
                   on_increment=check)
     n_act = dict(seen["active"])
     t_act = np.array(sorted(n_act))
@@ -307,8 +310,6 @@ def test_drucker_unstable_material_is_refused(tmp_path):
     assert err.value.value == str(unstable)
     assert "Drucker" in str(err.value)
     # the whole run refuses it too, before any increment
-    from fingersim.api import run
-
     with pytest.raises(CaseError) as err2:
         run(case)
     assert err2.value.field == "material.name"
@@ -316,10 +317,6 @@ def test_drucker_unstable_material_is_refused(tmp_path):
 
 def test_newton_failure_names_the_time_the_increment_and_the_worst_place():
     """A Newton failure at the minimum increment stops with a diagnosis and keeps the last state."""
-    from fingersim.api import run
-    from fingersim.case import parse_case
-    from fingersim.errors import SimulationError
-
     case = parse_case({"engine": "fe", "name": "fail",
                        "geometry": {"refinement": 0.5, "n_through": 2},
                        "procedure": {"duration": "2 s", "max_iterations": 2, "min_increment": "0.05 s",

@@ -17,8 +17,9 @@ import meshio
 import numpy as np
 import pytest
 
+from fingersim.case.fe import Geometry
 from fingersim.errors import SimulationError
-from fingersim.model.fe.geometry import FingertipGeometry, element_areas, fingertip_mesh
+from fingersim.model.fe.geometry import element_areas, fingertip_mesh
 from fingersim.post import fe_plots
 from fingersim.post.fe_metrics import fe_summary, study_row
 from fingersim.results.fe import (
@@ -37,7 +38,7 @@ class Case:
 
 @pytest.fixture(scope="module", params=["CPE8", "CPE6"])
 def mesh(request):
-    return fingertip_mesh(FingertipGeometry(skin_thickness=3 * mm, element=request.param))
+    return fingertip_mesh(Geometry(skin_thickness="3 mm", element=request.param, n_through=4))
 
 
 def depth(t):

@@ -9,47 +9,59 @@ from __future__ import annotations
 
 import math
 
+import gmsh
 import numpy as np
 import pytest
+from scipy.spatial import cKDTree
 from scipy.special import ellipe
 
+from fingersim.case import parse_case
+from fingersim.case.fe import Geometry
 from fingersim.errors import CaseError
 from fingersim.model.fe.geometry import (
     FACES,
     MAX_GROWTH,
     OFFSET_TOLERANCE,
-    FingertipGeometry,
+    arc_layout,
+    bone_length,
     boundary_faces,
+    check_geometry,
     element_areas,
     fingertip_mesh,
     gauss_points,
+    geometry_for_dof,
     jacobian_determinants,
+    mesh_dof,
+    rectangle_mesh,
     shape_gradients,
+    skin_area,
+    surface_length,
 )
 from fingersim.model.fe.mesh import Mesh
 
 mm = 1e-3
 
+# small meshes: 4 elements through the skin (the case's default takes them from contact_size)
 CASES = {
-    "uniform_t3_CPE8": dict(),
-    "uniform_t3_CPE6": dict(element="CPE6"),
-    "uniform_t1_CPE8": dict(skin_thickness=1 * mm),
-    "uniform_t5_CPE6": dict(skin_thickness=5 * mm, element="CPE6"),
-    "fixed_t3_CPE8": dict(variant="fixed_outer"),
-    "fixed_t5_CPE6": dict(variant="fixed_outer", skin_thickness=5 * mm, element="CPE6"),
+    "uniform_t3_CPE8": dict(n_through=4),
+    "uniform_t3_CPE6": dict(element="CPE6", n_through=4),
+    "uniform_t1_CPE8": dict(skin_thickness="1 mm", n_through=4),
+    "uniform_t5_CPE6": dict(skin_thickness="5 mm", element="CPE6", n_through=4),
+    "fixed_t3_CPE8": dict(variant="fixed_outer", n_through=4),
+    "fixed_t5_CPE6": dict(variant="fixed_outer", skin_thickness="5 mm", element="CPE6", n_through=4),
     # an elongated outer ellipse (b^2/a = 4.9 mm), finer mesh
-    "fixed_ellipse_CPE8": dict(variant="fixed_outer", outer_half_width=10 * mm, outer_height=7 * mm,
-                               skin_thickness=4 * mm, refinement=2.0),
-    # a bone taller than wide, n_through from contact_size
-    "uniform_tall_CPE8": dict(bone_half_width=4 * mm, bone_height=6 * mm, n_through=None, contact_size=0.5 * mm),
+    "fixed_ellipse_CPE8": dict(variant="fixed_outer", outer_half_width="10 mm", outer_height="7 mm",
+                               skin_thickness="4 mm", refinement=2.0, n_through=4),
+    # a bone taller than wide, n_through from contact_size (the case's default)
+    "uniform_tall_CPE8": dict(bone_half_width="4 mm", bone_height="6 mm", contact_size="0.5 mm"),
 }
 
 
 @pytest.fixture(scope="module")
-def meshes() -> dict[str, tuple[FingertipGeometry, Mesh]]:
+def meshes() -> dict[str, tuple[Geometry, Mesh]]:
     out = {}
     for name, kw in CASES.items():
-        p = FingertipGeometry(**kw)
+        p = Geometry(**kw)
         out[name] = (p, fingertip_mesh(p))
     return out
 
@@ -61,7 +73,7 @@ def case(request, meshes):
 
 # -- independent references ------------------------------------------------------------------
 
-def exact_curves(p: FingertipGeometry, n: int = 200001):
+def exact_curves(p: Geometry, n: int = 200001):
     """Bone and surface points (n, 2) of the exact curves, from the symmetry line to the base."""
     th = np.linspace(math.pi / 2, 0.0, n)
     if p.variant == "uniform_skin":
@@ -85,8 +97,6 @@ def area_under(curve: np.ndarray) -> float:
 
 def distance_to(points: np.ndarray, curve: np.ndarray) -> np.ndarray:
     """Distance of points (k, 2) to a densely sampled curve (n, 2) (nearest sample + segment)."""
-    from scipy.spatial import cKDTree
-
     _, i = cKDTree(curve).query(points)
     best = np.full(len(points), np.inf)
     for j in (i - 1, i):
@@ -98,7 +108,7 @@ def distance_to(points: np.ndarray, curve: np.ndarray) -> np.ndarray:
     return best
 
 
-def bone_top(p: FingertipGeometry) -> float:
+def bone_top(p: Geometry) -> float:
     return p.bone_height if p.variant == "uniform_skin" else p.outer_height - p.skin_thickness
 
 
@@ -173,8 +183,6 @@ def test_compact_numbering(case):
     used = np.unique(m.elements)
     np.testing.assert_array_equal(used, np.arange(m.n_node))
     # no two nodes at the same place
-    from scipy.spatial import cKDTree
-
     assert len(cKDTree(m.nodes).query_pairs(1e-9 * mm)) == 0
 
 
@@ -186,11 +194,11 @@ def test_area_is_the_exact_skin_area(case):
     a, b = (p.bone_half_width, p.bone_height) if p.variant == "uniform_skin" else (p.outer_half_width, p.outer_height)
     steiner = t * a * ellipe(1 - (b / a) ** 2) + (1 if p.variant == "uniform_skin" else -1) * math.pi * t * t / 4
     assert green == pytest.approx(steiner, rel=1e-8)  # the formula itself
-    for curve, length in ((bone, p.bone_length), (surf, p.surface_length)):
+    for curve, length in ((bone, bone_length(p)), (surf, surface_length(p))):
         assert np.sum(np.linalg.norm(np.diff(curve, axis=0), axis=1)) == pytest.approx(length, rel=1e-9)
-    assert p.skin_area == pytest.approx(steiner, rel=1e-12)
+    assert skin_area(p) == pytest.approx(steiner, rel=1e-12)
     # the mesh: the offset spline error bounds the area error (plus the quadratic boundary)
-    bound = m.info["offset_error"] * p.surface_length + 1e-5 * steiner
+    bound = m.info["offset_error"] * surface_length(p) + 1e-5 * steiner
     assert abs(element_areas(m).sum() - steiner) <= bound
     assert abs(element_areas(m).sum() / steiner - 1) < 1e-4
 
@@ -272,7 +280,7 @@ def test_refined_under_the_contact_and_graded(case):
     assert np.all(size[1:] / size[:-1] < MAX_GROWTH + 1e-6)  # graded, no jumps
     assert np.all(np.diff(size) > -1e-4 * h0)  # never shrinking toward the base (chords: to 1e-4)
     h1 = p.far_size / p.refinement
-    if p.refine_width < p.surface_length - 2 * h1:
+    if p.refine_width < surface_length(p) - 2 * h1:
         assert size[-1] == pytest.approx(h1, rel=0.2)
     assert m.info["contact_element_size"] == pytest.approx(size[0], rel=1e-3)
 
@@ -291,13 +299,11 @@ def test_info_holds_the_parameters(case):
     p, m = case
     assert m.info["geometry"] == {k: getattr(p, k) for k in m.info["geometry"]}
     assert m.info["geometry"]["skin_thickness"] == p.skin_thickness
-    assert m.n_dof == p.n_dof  # the layout's count, without gmsh, is exact
+    assert m.n_dof == mesh_dof(p)  # the layout's count, without gmsh, is exact
 
 
 def test_repeatable_silent_and_gmsh_left_clean(capfd):
-    import gmsh
-
-    p = FingertipGeometry(skin_thickness=1 * mm)
+    p = Geometry(skin_thickness="1 mm", n_through=4)
     m1 = fingertip_mesh(p)
     m2 = fingertip_mesh(p)
     np.testing.assert_array_equal(m1.nodes, m2.nodes)
@@ -308,14 +314,12 @@ def test_repeatable_silent_and_gmsh_left_clean(capfd):
 
 
 def test_a_callers_gmsh_session_is_kept():
-    import gmsh
-
     gmsh.initialize(readConfigFiles=False, interruptible=False)
     try:
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.model.add("mine")
         gmsh.option.setNumber("Mesh.ElementOrder", 1)
-        fingertip_mesh(FingertipGeometry(skin_thickness=1 * mm, element="CPE6"))
+        fingertip_mesh(Geometry(skin_thickness="1 mm", element="CPE6", n_through=4))
         assert gmsh.isInitialized()
         assert gmsh.model.getCurrent() == "mine"
         assert gmsh.option.getNumber("Mesh.ElementOrder") == 1
@@ -328,10 +332,10 @@ def test_a_callers_gmsh_session_is_kept():
 @pytest.mark.parametrize("element", ["CPE8", "CPE6"])
 @pytest.mark.parametrize("target", [3_000, 13_000, 50_000])
 def test_dof_targets(target, element):
-    p = FingertipGeometry.for_dof(target, skin_thickness=3 * mm, element=element)
+    p = geometry_for_dof(target, skin_thickness="3 mm", element=element, n_through=4)
     assert p.skin_thickness == 3 * mm and p.element == element
     m = fingertip_mesh(p)
-    assert m.n_dof == p.n_dof
+    assert m.n_dof == mesh_dof(p)
     assert abs(m.n_dof / target - 1) < 0.15
     assert jacobian_determinants(m).min() > 0
     # the sensors stay where they are at every size
@@ -339,65 +343,71 @@ def test_dof_targets(target, element):
 
 
 def test_refinement_scales_sizes():
-    p1, p2 = FingertipGeometry(), FingertipGeometry(refinement=2.0)
-    assert p2.layout.n_through == 2 * p1.layout.n_through
-    assert p2.layout.h_contact == pytest.approx(p1.layout.h_contact / 2)
-    assert 3.5 < p2.n_dof / p1.n_dof < 4.5
+    for n_through in (4, None):
+        p1, p2 = Geometry(n_through=n_through), Geometry(n_through=n_through, refinement=2.0)
+        assert arc_layout(p2).n_through == 2 * arc_layout(p1).n_through
+        assert arc_layout(p2).h_contact == pytest.approx(arc_layout(p1).h_contact / 2)
+        assert 3.5 < mesh_dof(p2) / mesh_dof(p1) < 4.5
 
 
 # -- bad parameters ----------------------------------------------------------------------------
 
+def checked(**kw) -> Geometry:
+    """The geometry section of a case file holding ``kw``, validated, then checked for meshing."""
+    g = parse_case({"engine": "fe", "geometry": kw}).geometry
+    check_geometry(g)
+    return g
+
+
 @pytest.mark.parametrize("kw, field", [
-    (dict(skin_thickness=-1e-3), "geometry.skin_thickness"),
+    (dict(skin_thickness="-1 mm"), "geometry.skin_thickness"),
     (dict(skin_thickness=0.0), "geometry.skin_thickness"),
-    (dict(skin_thickness="3 mm"), "geometry.skin_thickness"),
-    (dict(skin_thickness=float("nan")), "geometry.skin_thickness"),
-    (dict(bone_half_width=0.0), "geometry.bone_half_width"),
-    (dict(bone_height=-4e-3), "geometry.bone_height"),
-    (dict(outer_height=float("inf")), "geometry.outer_height"),
+    (dict(skin_thickness=3e-3), "geometry.skin_thickness"),  # no unit
+    (dict(bone_half_width="0 mm"), "geometry.bone_half_width"),
+    (dict(bone_height="-4 mm"), "geometry.bone_height"),
     (dict(variant="thick"), "geometry.variant"),
     (dict(element="CPE4"), "geometry.element"),
     (dict(n_through=0), "geometry.n_through"),
     (dict(n_through=2.5), "geometry.n_through"),
-    (dict(n_through=True), "geometry.n_through"),
-    (dict(contact_size=0.0), "geometry.contact_size"),
-    (dict(far_size=0.1e-3), "geometry.far_size"),  # smaller than contact_size
-    (dict(refine_width=-1e-3), "geometry.refine_width"),
-    (dict(refine_width=20e-3), "geometry.refine_width"),  # longer than the surface
-    (dict(contact_size=30e-3, far_size=30e-3), "geometry.contact_size"),
+    (dict(contact_size="0 mm"), "geometry.contact_size"),
+    (dict(far_size="0.1 mm"), "geometry.far_size"),  # smaller than contact_size
+    (dict(refine_width="-1 mm"), "geometry.refine_width"),
+    (dict(refine_width="20 mm"), "geometry.refine_width"),  # longer than the surface
+    (dict(contact_size="30 mm", far_size="30 mm"), "geometry.contact_size"),
     (dict(refinement=0.0), "geometry.refinement"),
     (dict(refinement="fine"), "geometry.refinement"),
     (dict(refinement=1e4), "geometry.refinement"),  # far too many nodes
     (dict(refinement=1e9), "geometry.refinement"),  # refused before laying out the arc
-    (dict(contact_size=1e-9), "geometry.contact_size"),  # a unit slip
+    (dict(contact_size="1e-9 m"), "geometry.contact_size"),  # a unit slip
     # inward offset beyond the smallest radius of curvature b^2/a = 3.6 mm of a 10 x 6 mm ellipse
-    (dict(variant="fixed_outer", outer_half_width=10e-3, outer_height=6e-3, skin_thickness=4e-3),
+    (dict(variant="fixed_outer", outer_half_width="10 mm", outer_height="6 mm", skin_thickness="4 mm"),
      "geometry.skin_thickness"),
-    (dict(variant="fixed_outer", skin_thickness=8e-3), "geometry.skin_thickness"),  # circle r = 8 mm
+    (dict(variant="fixed_outer", skin_thickness="8 mm"), "geometry.skin_thickness"),  # circle r = 8 mm
 ])
 def test_bad_parameters_name_the_field(kw, field):
     with pytest.raises(CaseError) as exc:
-        FingertipGeometry(**kw)
+        checked(**kw)
     assert exc.value.field == field
     assert field in str(exc.value)
 
 
 def test_fixed_outer_just_below_the_curvature_limit_is_valid():
-    p = FingertipGeometry(variant="fixed_outer", outer_half_width=10e-3, outer_height=6e-3, skin_thickness=3.5e-3)
+    p = Geometry(variant="fixed_outer", outer_half_width="10 mm", outer_height="6 mm", skin_thickness="3.5 mm",
+                 n_through=4)
     m = fingertip_mesh(p)
     assert jacobian_determinants(m).min() > 0
-    assert abs(element_areas(m).sum() / p.skin_area - 1) < 1e-4
+    assert abs(element_areas(m).sum() / skin_area(p) - 1) < 1e-4
 
 
 def test_for_dof_rejects_unknown_fields_and_bad_targets():
     with pytest.raises(CaseError) as exc:
-        FingertipGeometry.for_dof(3000, skin_thicknes=3e-3)
+        geometry_for_dof(3000, skin_thicknes="3 mm")
     assert exc.value.field == "geometry.skin_thicknes"
     with pytest.raises(CaseError) as exc:
-        FingertipGeometry.for_dof(3000, refinement=2.0)
+        geometry_for_dof(3000, refinement=2.0)
     assert exc.value.field == "geometry.refinement"
     with pytest.raises(CaseError) as exc:
-        FingertipGeometry.for_dof(0)
+        geometry_for_dof(0)
     assert exc.value.field == "geometry.target_dof"
 
 
@@ -409,8 +419,6 @@ def test_not_a_geometry():
 
 @pytest.mark.parametrize("kind", ["CPE8", "CPE6"])
 def test_rectangle_mesh_sets_and_area(kind):
-    from fingersim.model.fe.geometry import element_areas, rectangle_mesh
-
     m = rectangle_mesh(kind, 3, 2, 3e-3, 1e-3, distort=0.2)
     assert element_areas(m).sum() == pytest.approx(3e-6, rel=1e-12)  # straight boundary edges
     X = m.nodes

@@ -4,12 +4,14 @@ from __future__ import annotations
 import re
 from dataclasses import replace
 
+import gmsh
 import meshio
 import numpy as np
 import pytest
 
+from fingersim.case.fe import Geometry
 from fingersim.errors import CaseError
-from fingersim.model.fe.geometry import FingertipGeometry, fingertip_mesh, jacobian_determinants
+from fingersim.model.fe.geometry import _REVERSED, fingertip_mesh, jacobian_determinants
 from fingersim.model.fe.io import check_mesh, read_mesh, sensor_at, with_sensors, write_msh
 from fingersim.model.fe.mesh import Mesh
 
@@ -19,7 +21,7 @@ BOUNDARY = ("base", "bone", "symmetry", "surface")
 
 @pytest.fixture(scope="module", params=["CPE8", "CPE6"])
 def mesh(request) -> Mesh:
-    return fingertip_mesh(FingertipGeometry(element=request.param, skin_thickness=1 * mm))
+    return fingertip_mesh(Geometry(element=request.param, skin_thickness="1 mm", n_through=4))
 
 
 def same_mesh(a: Mesh, b: Mesh):
@@ -51,8 +53,6 @@ def test_msh_round_trip_is_exact(mesh, tmp_path, binary):
 
 
 def test_gmsh_opens_the_written_file(mesh, tmp_path):
-    import gmsh
-
     path = write_msh(mesh, tmp_path / "finger.msh")
     gmsh.initialize(readConfigFiles=False, interruptible=False)
     try:
@@ -109,8 +109,6 @@ def test_scale_reads_millimetres(mesh, tmp_path):
 
 def gmsh_square(path, *, order=2, incomplete=1, recombine=True, version=4.1, flip=False):
     """A 1 x 1 square meshed by gmsh with physical groups; written as `version`."""
-    import gmsh
-
     gmsh.initialize(readConfigFiles=False, interruptible=False)
     try:
         gmsh.option.setNumber("General.Terminal", 0)
@@ -195,8 +193,6 @@ def test_refuses_mixed_kinds_and_3d_cells(tmp_path):
 
 def test_refuses_inverted_elements_naming_them(mesh, tmp_path):
     el = mesh.elements.copy()
-    from fingersim.model.fe.geometry import _REVERSED
-
     el[7] = el[7][_REVERSED[mesh.kind]]  # element 7 clockwise
     path = tmp_path / "cw.vtu"
     meshio.write(path, to_meshio(replace(mesh, elements=el)))

@@ -34,6 +34,7 @@ import numba
 import numpy as np
 import scipy.sparse as sp
 
+from fingersim.case.fe import Procedure
 from fingersim.engine.fe.assembly import Assembled, Assembler
 from fingersim.engine.fe.contact import PlateContact
 from fingersim.engine.fe.linear import linear_solver
@@ -57,13 +58,13 @@ class NewtonFailure(Exception):
 class Solver:
     """Newton and the active set on one increment; the reduced system on a fixed pattern.
 
-    ``settings``: the procedure's Newton settings (``tolerance``, ``max_iterations``,
-    ``line_search``). ``backend``: the linear solver (:func:`~fingersim.engine.fe.linear.linear_solver`).
+    ``procedure``: the case's procedure section; Newton reads ``tolerance``, ``max_iterations``
+    and ``line_search``. ``backend``: the linear solver (:func:`~fingersim.engine.fe.linear.linear_solver`).
     """
 
-    def __init__(self, model: FEModel, settings, backend: str = "auto", recycle: bool = True):
+    def __init__(self, model: FEModel, procedure: Procedure, backend: str = "auto", recycle: bool = True):
         self.model = model
-        self.settings = settings
+        self.procedure = procedure
         mesh = model.mesh
         # element matrices in parallel, scattered serially (deterministic): 2.2x faster on 2 idle
         # cores at 13k DOF, no slower on a loaded machine
@@ -183,7 +184,7 @@ class Solver:
         each pass fully.
         """
         m = self.model
-        s = self.settings
+        s = self.procedure
         c = self.contact
         mode = m.mode(t)
         n_surf = len(m.surface)

@@ -27,11 +27,11 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
+from fingersim.case.fe import Procedure
 from fingersim.engine.fe.newton import NewtonFailure, Solver
 from fingersim.engine.fe.predictor import predict
 from fingersim.engine.fe.state import IncrementRecord
@@ -41,17 +41,6 @@ from fingersim.model.fe.model import FEModel
 log = logging.getLogger(__name__)
 
 ProgressFn = Callable[[float, float], None]
-
-
-@dataclass
-class StepSettings:
-    initial_increment: float = 0.05
-    min_increment: float = 1e-5
-    max_increment: float = 0.5
-    cetol: float = 2e-3
-    max_iterations: int = 25
-    tolerance: float = 1e-8
-    line_search: bool = True
 
 
 def viscous_error(material, visc_old: np.ndarray, visc_new: np.ndarray, dt: float) -> float:
@@ -80,20 +69,20 @@ def viscous_error(material, visc_old: np.ndarray, visc_new: np.ndarray, dt: floa
     return float(np.abs(diff).max() * dt / (2.0 * mu0))
 
 
-def run_procedure(model: FEModel, settings, frame_times, progress: ProgressFn | None = None,
+def run_procedure(model: FEModel, procedure: Procedure, frame_times, progress: ProgressFn | None = None,
                   on_increment=None, backend: str = "auto"):
     """Run the step. ``on_increment(state, f_int, record, mode, solver)`` is called after every
     converged increment (and once for t = 0). Raises SimulationError with ``.partial`` = the last
     converged FEState on failure."""
-    solver = Solver(model, settings, backend)
+    solver = Solver(model, procedure, backend)
     mesh = model.mesh
     state = solver.new_state()
     breaks = sorted(set(float(x) for x in model.amp_time if 0 < x <= model.duration)
                     | {float(x) for x in frame_times if 0 < x <= model.duration} | {model.duration})
     if on_increment is not None:
         on_increment(state, np.zeros(mesh.n_dof), IncrementRecord(0.0, 0.0, 0, 0, 0, 0.0), model.mode(0.0), solver)
-    dt = settings.initial_increment
-    s = settings
+    s = procedure
+    dt = s.initial_increment
     prev, prev_dt = None, 0.0  # the state before the last increment, and that increment
     lam_prev, lam_n = None, np.zeros(len(model.surface))  # contact reactions [N] of prev and state
     while state.t < model.duration * (1 - 1e-12):

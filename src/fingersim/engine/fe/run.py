@@ -56,7 +56,7 @@ def tributary_areas(mesh, surface: np.ndarray, thickness: float) -> np.ndarray:
     return w[surface] * thickness
 
 
-def run_fe_model(model, settings, frame_times, progress=None, backend: str = "auto"):
+def run_fe_model(model, procedure, frame_times, progress=None, backend: str = "auto"):
     """Returns (FEHistory, [FEFrame], info dict). SimulationError carries the partial history."""
     from fingersim.results.fe import FEFrame, FEHistory, tensor_shear
 
@@ -135,7 +135,7 @@ def run_fe_model(model, settings, frame_times, progress=None, backend: str = "au
 
     t0 = _time.perf_counter()
     try:
-        _, solver = run_procedure(model, settings, frame_times, progress=progress, on_increment=on_increment,
+        _, solver = run_procedure(model, procedure, frame_times, progress=progress, on_increment=on_increment,
                                   backend=backend)
     except SimulationError as err:
         err.partial = (history(), frames) if len(rows["t"]) >= 1 else None

@@ -11,30 +11,27 @@ import numpy as np
 
 from fingersim.case.fe import FECase
 from fingersim.errors import CaseError
+from fingersim.materials import drucker_stability, load_material
+from fingersim.model.fe.geometry import fingertip_mesh
+from fingersim.model.fe.io import read_mesh, with_sensors
+from fingersim.model.fe.mesh import Mesh
 from fingersim.model.fe.model import FEModel
 
 
-def build_mesh(case: FECase):
-    from fingersim.model.fe.geometry import FingertipGeometry, fingertip_mesh
-    from fingersim.model.fe.io import read_mesh, with_sensors
-
+def build_mesh(case: FECase) -> Mesh:
+    """The case's mesh: its mesh file, or the parametric fingertip of its geometry section."""
     g = case.geometry
     if g.mesh_file:
         mesh = read_mesh(g.mesh_file, required_node_sets=("base", "surface", "symmetry"))
     else:
-        mesh = fingertip_mesh(FingertipGeometry(
-            variant=g.variant, skin_thickness=g.skin_thickness, bone_half_width=g.bone_half_width,
-            bone_height=g.bone_height, outer_half_width=g.outer_half_width, outer_height=g.outer_height,
-            element=g.element, n_through=g.n_through, contact_size=g.contact_size, far_size=g.far_size,
-            refine_width=g.refine_width, refinement=g.refinement))
+        mesh = fingertip_mesh(g)
     if case.output.sensors:
         mesh = with_sensors(mesh, {k: tuple(v) for k, v in case.output.sensors.items()})
     return mesh
 
 
 def build_material(case: FECase):
-    from fingersim.materials import drucker_stability, load_material
-
+    """The case's material law, refused if its Ogden part is not Drucker-stable."""
     mat = load_material(case.material.name)
     base = getattr(mat, "instantaneous", mat)
     check = drucker_stability(np.asarray(base.mu), np.asarray(base.alpha))
@@ -44,7 +41,8 @@ def build_material(case: FECase):
     return mat
 
 
-def build_fe_model(case: FECase, mesh=None, material=None):
+def build_fe_model(case: FECase, mesh: Mesh | None = None, material=None) -> FEModel:
+    """The FE model of a case (``mesh``, ``material``: given instead of built from the case)."""
     mesh = build_mesh(case) if mesh is None else mesh
     material = build_material(case) if material is None else material
     ns = mesh.node_sets

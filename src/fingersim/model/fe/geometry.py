@@ -34,10 +34,14 @@ exact offset points ``E + t n``, with enough points that its distance to the exa
 
 Mesh
 ----
-A structured (transfinite) mapped mesh of the strip: ``n_through`` elements through the
-thickness, and along the arc a uniform size ``contact_size`` over the first ``refine_width`` of
+The parameters are the case's geometry section (:class:`fingersim.case.fe.Geometry`, which
+holds their defaults). A structured (transfinite) mapped mesh of the strip: ``n_through``
+elements through the thickness (``None``: ``round(t / contact_size)``, square elements under
+the plate), and along the arc a uniform size ``contact_size`` over the first ``refine_width`` of
 the outer surface (arc length from ``x = 0``, under the plate), then sizes growing in geometric
-progression up to about ``far_size`` at the base. Sizes are measured on the outer surface. The
+progression up to about ``far_size`` at the base. ``refinement`` divides the three sizes and
+multiplies ``n_through`` (``refine_width`` is geometry and is kept); :func:`geometry_for_dof`
+picks it for a target number of degrees of freedom, :func:`mesh_dof` counts them without gmsh. Sizes are measured on the outer surface. The
 strip is cut into blocks by normal lines (each block turning by at most ``MAX_BLOCK_TURN``), so
 that the mapped node lines stay close to the normals although the bone and the surface have
 different lengths. Quadrilaterals (``CPE8``, recombined, second-order incomplete = serendipity)
@@ -67,11 +71,12 @@ import math
 import threading
 import time
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
 
+from fingersim.case.fe import Geometry
 from fingersim.errors import CaseError, SimulationError
 from fingersim.model.fe.mesh import Mesh
 
@@ -104,192 +109,140 @@ _GMSH_LOCK = threading.Lock()  # gmsh is one global state per process
 
 
 # ---------------------------------------------------------------------------------------------
-# parameters
+# the section's derived geometry and its checks
 # ---------------------------------------------------------------------------------------------
 
-def _length(name: str, value, *, allow_zero: bool = False) -> float:
-    if isinstance(value, bool):
-        raise CaseError(f"geometry.{name}", value, "a length [m]")
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise CaseError(f"geometry.{name}", value, "a length [m]") from None
-    if not math.isfinite(v) or v < 0.0 or (v == 0.0 and not allow_zero):
-        raise CaseError(f"geometry.{name}", value, "a finite length [m] " + (">= 0" if allow_zero else "> 0"))
-    return v
+def ellipse_axes(g: Geometry) -> tuple[float, float]:
+    """Semi-axes (A, B) [m] of the exact ellipse: the bone (uniform_skin) or the surface."""
+    if g.variant == "uniform_skin":
+        return g.bone_half_width, g.bone_height
+    return g.outer_half_width, g.outer_height
 
 
-@dataclass(frozen=True)
-class FingertipGeometry:
-    """The fingertip section and its mesh resolution. All lengths in metres.
+def skin_side(g: Geometry) -> float:
+    """+1: the skin is outside the exact ellipse (uniform_skin), -1: inside (fixed_outer)."""
+    return 1.0 if g.variant == "uniform_skin" else -1.0
 
-    ``variant``: ``"uniform_skin"`` (the bone ``bone_half_width`` x ``bone_height`` is fixed, the
-    skin of thickness ``skin_thickness`` is its outward offset) or ``"fixed_outer"`` (the outer
-    profile ``outer_half_width`` x ``outer_height`` is fixed, the skin thickens inward). The
-    other variant's two lengths are not used.
 
-    Resolution: ``element`` ``"CPE8"`` | ``"CPE6"``; ``n_through`` elements through the thickness
-    (``None``: ``round(t / contact_size)``, square elements under the plate); along the outer
-    surface ``contact_size`` [m] over the first ``refine_width`` [m] of arc length from ``x = 0``,
-    growing geometrically to about ``far_size`` [m] at the base. ``refinement`` divides the three
-    sizes and multiplies ``n_through`` (``refine_width`` is geometry and is kept);
-    :meth:`for_dof` picks it for a target number of degrees of freedom.
+def bone_top(g: Geometry) -> float:
+    """y [m] of the bone on the symmetry line."""
+    _, b = ellipse_axes(g)
+    return b if g.variant == "uniform_skin" else b - g.skin_thickness
+
+
+def surface_top(g: Geometry) -> float:
+    """y [m] of the outer surface on the symmetry line (directly below the plate)."""
+    return bone_top(g) + g.skin_thickness
+
+
+def bone_length(g: Geometry) -> float:
+    """Arc length [m] of the skin-bone interface (quarter, from x = 0 to the base)."""
+    a, b = ellipse_axes(g)
+    return quarter_perimeter(a, b) - g.skin_thickness * math.pi / 2 * (skin_side(g) < 0)
+
+
+def surface_length(g: Geometry) -> float:
+    """Arc length [m] of the outer surface (from x = 0 to the base)."""
+    a, b = ellipse_axes(g)
+    return quarter_perimeter(a, b) + g.skin_thickness * math.pi / 2 * (skin_side(g) > 0)
+
+
+def skin_area(g: Geometry) -> float:
+    """Exact skin area [m^2] of the half section: ``t L +- pi t^2 / 4`` (module docstring)."""
+    a, b = ellipse_axes(g)
+    t = g.skin_thickness
+    return t * quarter_perimeter(a, b) + skin_side(g) * math.pi * t * t / 4.0
+
+
+def check_geometry(g: Geometry) -> None:
+    """Refuse a fingertip that cannot be meshed, with a CaseError naming the field.
+
+    The skin must be a valid offset (``fixed_outer``: thinner than the smallest radius of
+    curvature of the outer ellipse), the sizes must grow away from the contact
+    (``far_size >= contact_size``), the refined width and the contact size must fit on the outer
+    surface, and the mesh must have at most :data:`MAX_NODES` nodes.
     """
+    if not isinstance(g, Geometry):
+        raise CaseError("geometry", type(g).__name__, "a fingersim.case.fe.Geometry section")
+    if g.far_size < g.contact_size:
+        raise CaseError("geometry.far_size", g.far_size,
+                        f">= contact_size ({g.contact_size:g} m): sizes grow away from the contact")
+    t = g.skin_thickness
+    if g.variant == "fixed_outer":
+        a, b = g.outer_half_width, g.outer_height
+        r_min = min(b * b / a, a * a / b)
+        if not t < r_min:
+            raise CaseError("geometry.skin_thickness", t,
+                            f"< {r_min:g} m, the smallest radius of curvature of the outer ellipse "
+                            f"(min(b^2/a, a^2/b)): a thicker inward offset has cusps")
+    length = surface_length(g)
+    if g.refine_width > length:
+        raise CaseError("geometry.refine_width", g.refine_width,
+                        f"<= {length:g} m, the arc length of the outer surface")
+    if g.contact_size > length:
+        raise CaseError("geometry.contact_size", g.contact_size,
+                        f"<= {length:g} m, the arc length of the outer surface")
+    # a lower bound first (cheap, and guards the layout itself against a unit slip)
+    rho = g.refinement
+    w = g.refine_width
+    n_arc_min = w * rho / g.contact_size + (length - w) * rho / g.far_size
+    n_t = max(1, round(t * rho / g.contact_size) if g.n_through is None else round(g.n_through * rho))
+    n_nodes = int(min(3.0 * n_arc_min * n_t, 1e18))
+    if n_nodes <= MAX_NODES:
+        n_nodes = _dof(g, _layout_for(g, rho)) // 2
+    if n_nodes > MAX_NODES:
+        key = "refinement" if rho != 1.0 else "contact_size"
+        raise CaseError(f"geometry.{key}", getattr(g, key),
+                        f"a mesh of at most {MAX_NODES} nodes (this one: about {n_nodes}); check the units [m]")
 
-    variant: str = "uniform_skin"
-    skin_thickness: float = 3e-3  # t [m]
-    bone_half_width: float = 5e-3  # [m] (uniform_skin)
-    bone_height: float = 4e-3  # [m] (uniform_skin)
-    outer_half_width: float = 8e-3  # [m] (fixed_outer)
-    outer_height: float = 8e-3  # [m] (fixed_outer)
-    element: str = "CPE8"
-    n_through: int | None = 4
-    contact_size: float = 0.25e-3  # [m], on the outer surface near x = 0
-    far_size: float = 1.0e-3  # [m], on the outer surface at the base
-    refine_width: float = 4e-3  # [m], outer arc length from x = 0 meshed at contact_size
-    refinement: float = 1.0  # [-], divides all element sizes
 
-    def __post_init__(self):
-        if self.variant not in VARIANTS:
-            raise CaseError("geometry.variant", self.variant, f"one of {', '.join(VARIANTS)}")
-        if self.element not in ELEMENTS:
-            raise CaseError("geometry.element", self.element, f"one of {', '.join(ELEMENTS)}")
-        for name in ("skin_thickness", "bone_half_width", "bone_height", "outer_half_width",
-                     "outer_height", "contact_size", "far_size"):
-            object.__setattr__(self, name, _length(name, getattr(self, name)))
-        object.__setattr__(self, "refine_width", _length("refine_width", self.refine_width, allow_zero=True))
-        if self.n_through is not None:
-            if isinstance(self.n_through, bool) or not isinstance(self.n_through, (int, np.integer)) \
-                    or self.n_through < 1:
-                raise CaseError("geometry.n_through", self.n_through, "an integer >= 1, or None (from contact_size)")
-            object.__setattr__(self, "n_through", int(self.n_through))
-        try:
-            rho = float(self.refinement)
-        except (TypeError, ValueError):
-            raise CaseError("geometry.refinement", self.refinement, "a number > 0") from None
-        if isinstance(self.refinement, bool) or not (math.isfinite(rho) and rho > 0.0):
-            raise CaseError("geometry.refinement", self.refinement, "a number > 0")
-        object.__setattr__(self, "refinement", rho)
-        if self.far_size < self.contact_size:
-            raise CaseError("geometry.far_size", self.far_size,
-                            f">= contact_size ({self.contact_size:g} m): sizes grow away from the contact")
-        t = self.skin_thickness
-        if self.variant == "fixed_outer":
-            a, b = self.outer_half_width, self.outer_height
-            r_min = min(b * b / a, a * a / b)
-            if not t < r_min:
-                raise CaseError("geometry.skin_thickness", t,
-                                f"< {r_min:g} m, the smallest radius of curvature of the outer ellipse "
-                                f"(min(b^2/a, a^2/b)): a thicker inward offset has cusps")
-        length = self.surface_length
-        if self.refine_width > length:
-            raise CaseError("geometry.refine_width", self.refine_width,
-                            f"<= {length:g} m, the arc length of the outer surface")
-        if self.contact_size > length:
-            raise CaseError("geometry.contact_size", self.contact_size,
-                            f"<= {length:g} m, the arc length of the outer surface")
-        # a lower bound first (cheap, and guards the layout itself against a unit slip)
-        rho = self.refinement
-        w = self.refine_width
-        n_arc_min = w * rho / self.contact_size + (length - w) * rho / self.far_size
-        n_t = max(1, round(t * rho / self.contact_size) if self.n_through is None else round(self.n_through * rho))
-        n_nodes = int(min(3.0 * n_arc_min * n_t, 1e18))
-        if n_nodes <= MAX_NODES:
-            n_nodes = self.n_dof // 2
-        if n_nodes > MAX_NODES:
-            key = "refinement" if rho != 1.0 else "contact_size"
-            raise CaseError(f"geometry.{key}", getattr(self, key),
-                            f"a mesh of at most {MAX_NODES} nodes (this one: about {n_nodes}); check the units [m]")
+def arc_layout(g: Geometry) -> "ArcLayout":
+    """Element layout along the arc and through the thickness of the mesh of ``g``."""
+    check_geometry(g)
+    return _layout_for(g, g.refinement)
 
-    # -- derived quantities (no gmsh) -------------------------------------------------------
-    @property
-    def ellipse(self) -> tuple[float, float]:
-        """Semi-axes (A, B) [m] of the exact ellipse: the bone (uniform_skin) or the surface."""
-        if self.variant == "uniform_skin":
-            return self.bone_half_width, self.bone_height
-        return self.outer_half_width, self.outer_height
 
-    @property
-    def side(self) -> float:
-        """+1: the skin is outside the exact ellipse (uniform_skin), -1: inside (fixed_outer)."""
-        return 1.0 if self.variant == "uniform_skin" else -1.0
+def mesh_dof(g: Geometry) -> int:
+    """Degrees of freedom (2 per node) of the mesh :func:`fingertip_mesh` makes of ``g`` (exact, no gmsh)."""
+    return _dof(g, arc_layout(g))
 
-    @property
-    def bone_top(self) -> float:
-        """y [m] of the bone on the symmetry line."""
-        a, b = self.ellipse
-        return b if self.variant == "uniform_skin" else b - self.skin_thickness
 
-    @property
-    def surface_top(self) -> float:
-        """y [m] of the outer surface on the symmetry line (directly below the plate)."""
-        return self.bone_top + self.skin_thickness
+def _dof(g: Geometry, lay: "ArcLayout") -> int:
+    na, nt = lay.n_arc, lay.n_through
+    return 2 * ((2 * na + 1) * (2 * nt + 1) - (na * nt if g.element == "CPE8" else 0))
 
-    @property
-    def bone_length(self) -> float:
-        """Arc length [m] of the skin-bone interface (quarter, from x = 0 to the base)."""
-        a, b = self.ellipse
-        return quarter_perimeter(a, b) - self.skin_thickness * math.pi / 2 * (self.side < 0)
 
-    @property
-    def surface_length(self) -> float:
-        """Arc length [m] of the outer surface (from x = 0 to the base)."""
-        a, b = self.ellipse
-        return quarter_perimeter(a, b) + self.skin_thickness * math.pi / 2 * (self.side > 0)
+def geometry_for_dof(target_dof: int, **fields_) -> Geometry:
+    """The Geometry with ``refinement`` chosen so that :func:`mesh_dof` is nearest ``target_dof``.
 
-    @property
-    def skin_area(self) -> float:
-        """Exact skin area [m^2] of the half section: ``t L +- pi t^2 / 4`` (module docstring)."""
-        a, b = self.ellipse
-        t = self.skin_thickness
-        return t * quarter_perimeter(a, b) + self.side * math.pi * t * t / 4.0
-
-    @property
-    def layout(self) -> "ArcLayout":
-        """Element layout along the arc and through the thickness (cached)."""
-        return _layout(self)
-
-    @property
-    def n_dof(self) -> int:
-        """Degrees of freedom (2 per node) of the mesh this geometry makes (exact, no gmsh)."""
-        lay = self.layout
-        na, nt = lay.n_arc, lay.n_through
-        n_nodes = (2 * na + 1) * (2 * nt + 1) - (na * nt if self.element == "CPE8" else 0)
-        return 2 * n_nodes
-
-    @classmethod
-    def for_dof(cls, target_dof: int, **fields_) -> "FingertipGeometry":
-        """The geometry with ``refinement`` chosen so that :attr:`n_dof` is nearest ``target_dof``.
-
-        ``fields_`` are any other fields (e.g. ``skin_thickness=3e-3``, ``element="CPE6"``).
-        """
-        names = {f.name for f in fields(cls)} - {"refinement"}
-        for key in fields_:
-            if key not in names:
-                raise CaseError(f"geometry.{key}", fields_[key],
-                                f"a field of FingertipGeometry: {', '.join(sorted(names))}")
-        try:
-            target = int(target_dof)
-        except (TypeError, ValueError):
-            raise CaseError("geometry.target_dof", target_dof, "an integer > 0") from None
-        if target < 8:
-            raise CaseError("geometry.target_dof", target_dof, "an integer >= 8")
-        base = cls(**fields_)
-        # DOF ~ refinement^2; scan a fine grid around the estimate (n_dof is piecewise constant)
-        rho0 = math.sqrt(target / base.n_dof)
-        best = None
-        for rho in rho0 * np.exp(np.linspace(-0.7, 0.7, 281)):
-            lay = _layout_for(base, float(rho))
-            na, nt = lay.n_arc, lay.n_through
-            dof = 2 * ((2 * na + 1) * (2 * nt + 1) - (na * nt if base.element == "CPE8" else 0))
-            if dof // 2 > MAX_NODES:
-                continue
-            err = abs(dof - target)
-            if best is None or err < best[0]:
-                best = (err, float(rho))
-        if best is None:
-            raise CaseError("geometry.target_dof", target_dof, f"a mesh of at most {MAX_NODES} nodes")
-        return cls(**fields_, refinement=best[1])
+    ``fields_`` are any other fields of :class:`~fingersim.case.fe.Geometry`, as a case file
+    gives them (e.g. ``skin_thickness="3 mm"``, ``element="CPE6"``).
+    """
+    names = set(Geometry.model_fields) - {"refinement"}
+    for key in fields_:
+        if key not in names:
+            raise CaseError(f"geometry.{key}", fields_[key],
+                            f"a field of the geometry section: {', '.join(sorted(names))}")
+    try:
+        target = int(target_dof)
+    except (TypeError, ValueError):
+        raise CaseError("geometry.target_dof", target_dof, "an integer > 0") from None
+    if target < 8:
+        raise CaseError("geometry.target_dof", target_dof, "an integer >= 8")
+    base = Geometry(**fields_)
+    # DOF ~ refinement^2; scan a fine grid around the estimate (n_dof is piecewise constant)
+    rho0 = math.sqrt(target / mesh_dof(base))
+    best = None
+    for rho in rho0 * np.exp(np.linspace(-0.7, 0.7, 281)):
+        dof = _dof(base, _layout_for(base, float(rho)))
+        if dof // 2 > MAX_NODES:
+            continue
+        err = abs(dof - target)
+        if best is None or err < best[0]:
+            best = (err, float(rho))
+    if best is None:
+        raise CaseError("geometry.target_dof", target_dof, f"a mesh of at most {MAX_NODES} nodes")
+    return Geometry(**fields_, refinement=best[1])
 
 
 def quarter_perimeter(a: float, b: float) -> float:
@@ -367,18 +320,25 @@ def _geometric_zone(length: float, h0: float, h1: float) -> tuple[np.ndarray, fl
     return sizes, r
 
 
-def _layout_for(p: FingertipGeometry, rho: float) -> ArcLayout:
-    a, b = p.ellipse
-    t = p.skin_thickness
-    theta_tab, s_tab, psi_tab = _arc_table(a, b, t, p.side)
+def _layout_for(p: Geometry, rho: float) -> ArcLayout:
+    """The layout of ``p`` with the refinement ``rho`` (``p`` checked by the caller)."""
+    a, b = ellipse_axes(p)
+    return _layout(a, b, p.skin_thickness, skin_side(p), p.contact_size, p.far_size, p.n_through,
+                   p.refine_width, float(rho))
+
+
+@lru_cache(maxsize=256)
+def _layout(a: float, b: float, t: float, side: float, contact_size: float, far_size: float,
+            n_through: int | None, refine_width: float, rho: float) -> ArcLayout:
+    theta_tab, s_tab, psi_tab = _arc_table(a, b, t, side)
     length = s_tab[-1]
-    h0 = p.contact_size / rho
-    h1 = p.far_size / rho
-    if p.n_through is None:
+    h0 = contact_size / rho
+    h1 = far_size / rho
+    if n_through is None:
         n_t = max(1, round(t / h0))
     else:
-        n_t = max(1, round(p.n_through * rho))
-    w = min(p.refine_width, length)
+        n_t = max(1, round(n_through * rho))
+    w = min(refine_width, length)
     if length - w < 0.5 * h0:  # a sliver of graded zone: mesh it all at the contact size
         w = length
     n_u = math.ceil(w / h0 - 1e-9) if w > 0.0 else 0
@@ -402,14 +362,6 @@ def _layout_for(p: FingertipGeometry, rho: float) -> ArcLayout:
         if k1 > start:
             blocks.append((start, k1, ratio))
     return ArcLayout(s=s, theta=theta, blocks=tuple(blocks), n_through=n_t, h_contact=h_u, growth=growth)
-
-
-def _layout(p: FingertipGeometry) -> ArcLayout:
-    cache = p.__dict__.get("_layout_cache")
-    if cache is None:
-        cache = _layout_for(p, p.refinement)
-        object.__setattr__(p, "_layout_cache", cache)
-    return cache
 
 
 # ---------------------------------------------------------------------------------------------
@@ -502,13 +454,14 @@ def gmsh_session(model_name: str):
                     gmsh.model.setCurrent(previous_model)
 
 
-def _build_geometry(gmsh, p: FingertipGeometry, lay: ArcLayout, per_radian: float):
+def _build_geometry(gmsh, p: Geometry, lay: ArcLayout, per_radian: float):
     """Blocks of the strip in the built-in kernel; returns the tags and the offset splines."""
     geo = gmsh.model.geo
-    a, b = p.ellipse
+    a, b = ellipse_axes(p)
     t = p.skin_thickness
-    d_in, d_out = (0.0, t) if p.side > 0 else (-t, 0.0)
-    exact_is_inner = p.side > 0
+    side = skin_side(p)
+    d_in, d_out = (0.0, t) if side > 0 else (-t, 0.0)
+    exact_is_inner = side > 0
     th_b = lay.theta[[blk[0] for blk in lay.blocks] + [lay.blocks[-1][1]]]
     inner_xy = _ellipse_points(a, b, th_b, d_in)
     outer_xy = _ellipse_points(a, b, th_b, d_out)
@@ -558,9 +511,9 @@ def _build_geometry(gmsh, p: FingertipGeometry, lay: ArcLayout, per_radian: floa
     return inner, outer, radial, surfaces, splines
 
 
-def _offset_error(gmsh, p: FingertipGeometry, splines) -> float:
+def _offset_error(gmsh, p: Geometry, splines) -> float:
     """Max distance [m] of the offset splines from the exact offset curve (sampled)."""
-    a, b = p.ellipse
+    a, b = ellipse_axes(p)
     worst = 0.0
     for tag, th0, th1 in splines:
         lo, hi = gmsh.model.getParametrizationBounds(1, tag)
@@ -572,7 +525,7 @@ def _offset_error(gmsh, p: FingertipGeometry, splines) -> float:
     return worst
 
 
-def fingertip_mesh(params: FingertipGeometry | None = None) -> Mesh:
+def fingertip_mesh(geometry: Geometry | None = None) -> Mesh:
     """The structured quadratic mesh of the fingertip skin (see the module docstring).
 
     Node sets (sorted node indices): ``"base"`` (y = 0), ``"bone"`` (skin-bone interface),
@@ -583,10 +536,8 @@ def fingertip_mesh(params: FingertipGeometry | None = None) -> Mesh:
     :func:`fingersim.model.fe.io.with_sensors`); ``info`` holds the parameters and mesh figures.
     :func:`boundary_faces` gives the surface faces, ordered from the base to x = 0.
     """
-    p = FingertipGeometry() if params is None else params
-    if not isinstance(p, FingertipGeometry):
-        raise CaseError("geometry", type(p).__name__, "a FingertipGeometry")
-    lay = p.layout
+    p = Geometry() if geometry is None else geometry
+    lay = arc_layout(p)  # checks p (check_geometry)
     tol = OFFSET_TOLERANCE * p.skin_thickness
     t0 = time.perf_counter()
     with gmsh_session("fingersim_fingertip") as gmsh:
@@ -672,13 +623,13 @@ def fingertip_mesh(params: FingertipGeometry | None = None) -> Mesh:
         sensors={"surface": surface_node, "above_bone": above_bone_node},
         info={
             "source": "fingersim.model.fe.geometry.fingertip_mesh",
-            "geometry": asdict(p),
+            "geometry": p.model_dump(),
             "n_arc": lay.n_arc,
             "n_through": lay.n_through,
             "n_blocks": len(lay.blocks),
             "contact_element_size": lay.h_contact,  # [m] on the outer surface
             "growth_ratio": lay.growth,
-            "skin_area": p.skin_area,  # exact [m^2]
+            "skin_area": skin_area(p),  # exact [m^2]
             "offset_error": err,  # [m], offset spline vs exact offset
             "offset_tolerance": tol,  # [m]
             "gmsh_version": gmsh_version,
