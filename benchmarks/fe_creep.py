@@ -50,7 +50,7 @@ from pathlib import Path
 
 from fingersim.case.io import parse_case
 from fingersim.engine.fe.linear import default_backend
-from fingersim.engine.fe.run import run_fe_model
+from fingersim.engine.fe import run as run_fe
 from fingersim.model.fe.build import build_fe_model
 from fingersim.model.fe.geometry import geometry_for_dof
 
@@ -70,8 +70,9 @@ def one_run(dof: int, material: str, backend: str) -> dict:
     model = build_fe_model(case)
     frames = [0.0] + list(case.output.frames)
     t0 = time.perf_counter()
-    history, _, info = run_fe_model(model, case.procedure, frames, backend=backend)
+    out = run_fe(model, case.procedure, frames, backend=backend)
     outer = time.perf_counter() - t0
+    history, info = out.history, out.statistics()
     wt = info["wall_time"]
     le = history.sensors["surface"]["LE22"] if "surface" in history.sensors else None
     return {

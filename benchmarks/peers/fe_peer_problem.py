@@ -24,7 +24,7 @@ The shared problem
 * Increments: fingersim runs first (adaptive, CETOL); the peer steps exactly its accepted
   increment times (``FEHistory.t``).
 
-Timing: fingersim's ``wall_time`` is ``run_fe_model``'s clock (the procedure and its recording,
+Timing: fingersim's ``wall_time`` is the engine's clock (the procedure and its recording,
 as ``benchmarks/fe_creep.py``), after a warm-up run that loads the numba kernels; the peer's
 is its time loop (Newton, history updates, output), its JIT/cache load reported apart as
 ``compile_time``. With ``--repeat`` the runs alternate fingersim, dolfinx, fingersim, ... and
@@ -55,7 +55,8 @@ import numpy as np
 
 from fingersim.case.io import parse_case
 from fingersim.engine.fe.assembly import Assembler
-from fingersim.engine.fe.run import run_fe_model
+from fingersim.engine.fe.output import FEOutput
+from fingersim.engine.fe import run as run_fe
 from fingersim.materials.viscoelastic import Prony, prony_weights
 from fingersim.model.fe.build import build_fe_model, build_material
 from fingersim.model.fe.geometry import element_areas, geometry_for_dof
@@ -100,9 +101,9 @@ def build_model(case, elastic: bool = False):
     return build_fe_model(case, material=mat)
 
 
-def run_fingersim(case, model, backend: str = "auto"):
-    """(history, frames, info) of fingersim's run (``info["wall_time"]``: the procedure only)."""
-    return run_fe_model(model, case.procedure, [0.0] + list(case.output.frames), backend=backend)
+def run_fingersim(case, model, backend: str = "auto") -> FEOutput:
+    """fingersim's run of the case (``wall_time``: the engine's, not the mesh build)."""
+    return run_fe(model, case.procedure, [0.0] + list(case.output.frames), backend=backend)
 
 
 def write_problem(path, case, model, increment_times, penalty_factor: float = DEFAULT_PENALTY_FACTOR,
@@ -281,7 +282,8 @@ def run_comparison(target_dof: int = 13000, repeat: int = 1, plate_u2: float = D
     problem = None
     try:
         for k in range(max(1, int(repeat))):
-            history, frames, info = run_fingersim(case, model, backend=backend)
+            out = run_fingersim(case, model, backend=backend)
+            history, frames, info = out.history, out.frames, out.statistics()
             runs_fs.append({k_: info[k_] for k_ in ("wall_time", "increments", "newton_iterations",
                                                    "factorizations", "assembly_time", "factor_time")})
             if verbose:

@@ -60,7 +60,7 @@ def run(case, progress: Callable[[int, int], None] | None = None, *, check_stabi
 
 def _run_fe(case, progress):
     """The FE fingertip: mesh, material (Drucker-checked), the VISCO procedure, the metrics."""
-    from fingersim.engine.fe.run import run_fe_model
+    from fingersim.engine.fe import run as run_engine
     from fingersim.model.fe.build import build_fe_model
     from fingersim.post.fe_metrics import Protocol, fe_summary
     from fingersim.results.fe import FEResult
@@ -99,13 +99,12 @@ def _run_fe(case, progress):
         return FEResult(case, model.mesh, history, frames, summary, chash, __version__, list(warnings))
 
     try:
-        history, frames, info = run_fe_model(model, case.procedure, frames_t, progress=cb)
+        out = run_engine(model, case.procedure, frames_t, progress=cb)
     except SimulationError as err:
         if err.partial is not None:
-            h, fr = err.partial
-            err.partial = make(h, fr, {}, f"failed: {err}")
+            err.partial = make(err.partial.history, err.partial.frames, {}, f"failed: {err}")
         raise
-    return make(history, frames, info, "ok")
+    return make(out.history, out.frames, out.statistics(), "ok")
 
 
 def _run_lumped(case: LumpedCase, progress, check_stability: bool):

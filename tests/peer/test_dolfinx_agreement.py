@@ -63,13 +63,14 @@ def dolfinx():
 def _run(tmp_path_factory, elastic: bool, penalties, check_internal_force: bool):
     case = fpp.build_case(TARGET_DOF, protocol=PROTOCOL)
     model = fpp.build_model(case, elastic=elastic)
-    history, frames, info = fpp.run_fingersim(case, model)
+    out = fpp.run_fingersim(case, model)
+    history, frames = out.history, out.frames
     wd = tmp_path_factory.mktemp("dolfinx_elastic" if elastic else "dolfinx")
     chk = fpp.internal_force_check(model, frames) if check_internal_force else (None, None, None)
     problem = fpp.write_problem(wd / "problem.npz", case, model, history.t, penalties[0],
                                 check_u=chk[0], check_w_iso=chk[1])
     peers = {k: fpp.run_peer(problem, wd / f"peer_{k:g}.json", penalty_factor=k) for k in penalties}
-    return {"case": case, "model": model, "history": history, "info": info, "peers": peers, "f_check": chk[2]}
+    return {"case": case, "model": model, "history": history, "output": out, "peers": peers, "f_check": chk[2]}
 
 
 @pytest.fixture(scope="module")

@@ -42,8 +42,9 @@ import pytest
 
 from fingersim.case.fe import Procedure
 from fingersim.engine.fe.contact import GAP_TOL
+from fingersim.engine.fe.newton import Solver
 from fingersim.engine.fe.procedure import run_procedure
-from fingersim.engine.fe.run import tributary_areas
+from fingersim.engine.fe.record import tributary_areas
 from fingersim.materials import Ogden
 from fingersim.model.fe.mesh import Mesh
 from fingersim.model.fe.model import FEModel
@@ -132,7 +133,8 @@ def hertz_run():
     area = tributary_areas(mesh, top, T)
     levels, checks = [], {"n": 0}
 
-    def on_increment(state, f, rec, mode, solver):
+    def on_increment(inc):
+        state, f = inc.state, inc.f_int
         y = mesh.nodes[top, 1] + state.u[2 * top + 1]
         gap = (model.h0 + state.d) - y
         lam = np.where(state.active, -f[2 * top + 1], 0.0)
@@ -146,8 +148,8 @@ def hertz_run():
             levels.append({"F": model.plate_target(state.t), "lam": lam, "x": x, "active": state.active.copy(),
                            "cpress": lam / area})
 
-    run_procedure(model, Procedure(initial_increment="1 s", max_increment="1 s", cetol=1e9, tolerance=1e-9),
-                  list(amp_t), on_increment=on_increment)
+    procedure = Procedure(initial_increment="1 s", max_increment="1 s", cetol=1e9, tolerance=1e-9)
+    run_procedure(Solver(model, procedure), list(amp_t), on_increment=on_increment)
     assert checks["n"] >= n and len(levels) == n
     return mesh, levels
 

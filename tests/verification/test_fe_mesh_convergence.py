@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 from fingersim.case import parse_case
-from fingersim.engine.fe.run import run_fe_model
+from fingersim.engine.fe import run as run_fe
 from fingersim.materials import Ogden
 from fingersim.model.fe.build import build_fe_model
 from fingersim.model.fe.geometry import fingertip_mesh, surface_top
@@ -49,12 +49,13 @@ def fingertip_run(rho: float, *, formulation="standard", material=None, force="1
     for name, d in SENSORS.items():  # the same material point in every mesh
         np.testing.assert_allclose(mesh.nodes[mesh.sensors[name]], (0.0, top - d), atol=1e-9 * SKIN)
     model = build_fe_model(case, mesh=mesh, material=material)
-    hist, _, info = run_fe_model(model, case.procedure, [])
+    run = run_fe(model, case.procedure, [])
+    hist = run.history
     out = {name: hist.sensors[name]["LE22"][-1] for name in SENSORS}
     out["U2"] = hist.plate_U2[-1]
     out["RF2"] = hist.plate_RF2[-1]
     out["hw"] = hist.contact_half_width[-1]
-    out["n_dof"] = info["n_dof"]
+    out["n_dof"] = run.n_dof
     return out
 
 

@@ -40,8 +40,9 @@ from fingersim.api import run
 from fingersim.case import parse_case
 from fingersim.case.fe import Procedure
 from fingersim.engine.fe.contact import GAP_TOL
+from fingersim.engine.fe import run as run_fe
+from fingersim.engine.fe.newton import Solver
 from fingersim.engine.fe.procedure import run_procedure
-from fingersim.engine.fe.run import run_fe_model
 from fingersim.errors import CaseError, SimulationError
 from fingersim.materials import load_material
 from fingersim.model.fe.build import build_fe_model
@@ -121,14 +122,15 @@ def test_force_controlled_creep_and_recovery_matches_the_rate_equations(kind):
     model = block_model(kind)
     procedure = Procedure(initial_increment="0.01 s", max_increment="0.02 s", min_increment="1e-6 s", cetol=2e-5,
                           tolerance=1e-10)
-    hist, frames, info = run_fe_model(model, procedure, FRAMES)
+    out = run_fe(model, procedure, FRAMES)
+    hist, frames = out.history, out.frames
     t = hist.t
     l1, l2 = reference(t)
     u2_ref = (l1 - 1.0) * LY
     F_t = np.interp(t, SEED_T, SEED_F)
     # CETOL (not max_increment) shaped the grid somewhere: the increments are not uniform
     dts = np.diff(t)
-    assert dts.min() < 0.5 * dts.max() and info["increments"] == len(t) - 1
+    assert dts.min() < 0.5 * dts.max() and out.increments == len(t) - 1
     # plate U2 and the strain at three nodes (surface corner points and the centre)
     assert rel_err(hist.plate_U2, u2_ref) <= 1e-4, rel_err(hist.plate_U2, u2_ref)
     for name in ("top", "corner", "centre"):
@@ -173,7 +175,7 @@ def test_time_convergence_order_two():
     u2_ref = (l1 - 1.0) * LY
     errs = []
     for h in hs:
-        hist, _, _ = run_fe_model(block_model("CPE8"), fixed_steps(h), [])
+        hist = run_fe(block_model("CPE8"), fixed_steps(h), []).history
         idx = np.searchsorted(hist.t, t_check - 1e-9)
         np.testing.assert_allclose(hist.t[idx], t_check, atol=1e-9)
         errs.append(np.abs(hist.plate_U2[idx] - u2_ref).max() / np.abs(u2_ref).max())
@@ -190,9 +192,9 @@ def test_time_convergence_order_two():
 
 def test_displacement_control_reproduces_the_force():
     h = 0.05
-    force_run, _, _ = run_fe_model(block_model("CPE8"), fixed_steps(h), [])
+    force_run = run_fe(block_model("CPE8"), fixed_steps(h), []).history
     disp = block_model("CPE8", control="displacement", amp=(force_run.t, force_run.plate_U2))
-    hist, _, _ = run_fe_model(disp, fixed_steps(h), [])
+    hist = run_fe(disp, fixed_steps(h), []).history
     np.testing.assert_allclose(hist.t, force_run.t, atol=1e-12)
     assert np.all(hist.plate_control == 1)
     F_t = np.interp(hist.t, SEED_T, SEED_F)
@@ -216,13 +218,14 @@ def test_displacement_control_lifted_clear_holds_no_node():
     model = block_model("CPE8", control="displacement", amp=amp)
     seen = []
 
-    def check(state, f, rec, mode, solver):
+    def check(inc):
+        state, rec = inc.state, inc.record
         if state.t > 6.5 + 1e-9:
             top = model.surface
             gap = model.h0 + state.d - (model.mesh.nodes[top, 1] + state.u[2 * top + 1])
             seen.append((rec.iterations, int(state.active.sum()), float(gap.min())))
 
-    run_procedure(model, fixed_steps(h), [], on_increment=check)
+    run_procedure(Solver(model, fixed_steps(h)), [], on_increment=check)
     its, held, gaps = map(np.array, zip(*seen))
     assert len(seen) > 100 and np.all(gaps > 0.0)  # the skin never catches up with the plate
     assert np.all(held == 0)
@@ -242,7 +245,8 @@ def test_partial_contact_invariants_at_every_increment():
     surf = model.surface
     seen = {"n": 0, "active": [], "worst_pen": 0.0}
 
-    def check(state, f, rec, mode, solver):
+    def check(inc):
+        state, f, mode = inc.state, inc.f_int, inc.mode
         y = model.mesh.nodes[surf, 1] + state.u[2 * surf + 1]
         gap = model.h0 + state.d - y
         lam = -f[2 * surf + 1]
@@ -256,8 +260,8 @@ def test_partial_contact_invariants_at_every_increment():
             seen["active"].append((state.t, int(act.sum())))
         seen["n"] += 1
 
-    run_procedure(model, Procedure(initial_increment="0.05 s", max_increment="0.25 s", tolerance=1e-10), FRAMES,
-                  on_increment=check)
+    procedure = Procedure(initial_increment="0.05 s", max_increment="0.25 s", tolerance=1e-10)
+    run_procedure(Solver(model, procedure), FRAMES, on_increment=check)
     n_act = dict(seen["active"])
     t_act = np.array(sorted(n_act))
     counts = np.array([n_act[x] for x in t_act])

@@ -261,7 +261,7 @@ def fe_summary(history, frames: Iterable = (), protocol: Protocol = SEED001, *,
                wall_time: float | None = None) -> dict:
     """The metrics of a run (module docstring) with a ``units`` table.
 
-    ``history``: an :class:`~fingersim.results.fe.FEHistory`; ``frames``: its field frames (the
+    ``history``: an :class:`~fingersim.engine.fe.output.FEHistory`; ``frames``: its field frames (the
     peak contact pressure is read from them); ``protocol``: the load protocol (from the case's
     amplitude table); ``wall_time`` [s] of the run, if known.
     """

@@ -3,28 +3,24 @@ summary, every quantity with its unit and with Abaqus' output names.
 
 What the engine hands over
 --------------------------
-* :class:`FEHistory`: one row per converged increment (plus ``t = 0``): the plate's reference
-  point (``U2``, ``RF2``, the control mode), the contact force and half-width, the sensors' ``U2``,
-  ``LE22``, ``S22`` and the solver's effort;
-* :class:`FEFrame`: one field output frame (nodal ``U``, ``LE``, ``S``, ``CPRESS``, ``COPEN``);
-* :class:`FEResult`: both, the mesh, the case and the summary (:func:`fingersim.post.fe_metrics.fe_summary`).
+:mod:`fingersim.engine.fe.output`: :class:`~fingersim.engine.fe.output.FEHistory` (one row per
+converged increment, plus ``t = 0``), :class:`~fingersim.engine.fe.output.FEFrame` (one field
+output frame), checked finite at construction. :class:`FEResult` holds both, the mesh, the case
+and the summary (:func:`fingersim.post.fe_metrics.fe_summary`).
 
-Every float array is checked finite at construction and again before anything is written: a NaN
-or an infinity raises :class:`~fingersim.errors.SimulationError` naming the quantity, the time
-and the first offending node or row, and nothing is written (no half-written output directory).
-The one exception is ``COPEN``, which is defined on the ``"surface"`` node set only: it must be
-finite there and is written as NaN elsewhere (ParaView shows NaN in its "NaN colour", i.e. "not
+Everything is checked finite again before anything is written: a NaN or an infinity raises
+:class:`~fingersim.errors.SimulationError` naming the quantity, the time and the first
+offending node or row, and nothing is written (no half-written output directory). The one
+exception is ``COPEN``, which is defined on the ``"surface"`` node set only: it must be finite
+there and is written as NaN elsewhere (ParaView shows NaN in its "NaN colour", i.e. "not
 defined", which a number would hide).
 
 Component conventions
 ---------------------
 ``LE`` and ``S`` hold 4 components per node in the order ``(11, 22, 12, 33)``
-(:data:`LE_COMPONENTS`, :data:`S_COMPONENTS`; note that Abaqus orders plane-strain components
-``11, 22, 33, 12``). ``LE[:, 2]`` is the *tensor* shear component ``(ln V)_12``. Abaqus reports
-shear strain *output* as engineering shear strain (``LE12 = 2 (ln V)_12``), and so does
-the assembly's ``output`` (:mod:`fingersim.engine.fe.assembly`): convert with :func:`tensor_shear` before making a
-frame. The named scalar ``LE12`` written to the VTU follows Abaqus (engineering), the tensor
-array ``LE`` holds the tensor.
+(:data:`~fingersim.engine.fe.output.LE_COMPONENTS`); ``LE[:, 2]`` is the *tensor* shear
+component ``(ln V)_12``. The named scalar ``LE12`` written to the VTU follows Abaqus
+(engineering shear ``2 (ln V)_12``), the tensor array ``LE`` holds the tensor.
 
 Files written by :meth:`FEResult.write` into ``out``
 --------------------------------------------------
@@ -95,16 +91,22 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from fingersim.errors import SimulationError
+from fingersim.engine.fe.output import (
+    CONTROL_CODES,
+    I11,
+    I12,
+    I22,
+    I33,
+    LE_COMPONENTS,
+    S_COMPONENTS,
+    SENSOR_QUANTITIES,
+    FEFrame,
+    FEHistory,
+)
 from fingersim.results.io import atomic_path, write_json, write_text
 
 log = logging.getLogger(__name__)
 
-LE_COMPONENTS = ("LE11", "LE22", "LE12", "LE33")  # columns of FEFrame.LE; LE12 tensor (not engineering)
-S_COMPONENTS = ("S11", "S22", "S12", "S33")  # columns of FEFrame.S
-I11, I22, I12, I33 = 0, 1, 2, 3
-SENSOR_QUANTITIES = {"U2": "m", "LE22": "-", "S22": "Pa"}  # per sensor, in FEHistory.sensors
-CONTROL_CODES = {0: "force", 1: "displacement", 2: "released"}
 CONTROL_LABEL = "0 force/1 displacement/2 released"  # no comma: a plain split(",") reads the header
 UNITS_TEXT = "SI: m, s, kg, N, Pa"
 FIGURES = ("U2_sensors.png", "LE22_sensors.png", "plate.png", "LE22_contours.png")
@@ -115,166 +117,22 @@ HISTORY_UNITS = {
 _FRAME_FILE = re.compile(r"^frame_(\d{4,})\.vtu$")
 
 
-def _non_finite(name: str, arr: np.ndarray, t: float | None, what: str = "node") -> None:
-    """Raise SimulationError if ``arr`` holds a NaN or an infinity (names the first one)."""
-    bad = ~np.isfinite(arr)
-    if bad.any():
-        first = np.argwhere(bad)[0]
-        where = f"{what} {int(first[0])}" + (f", component {int(first[1])}" if len(first) > 1 else "")
-        when = f" at t = {t:.6g} s" if t is not None else ""
-        raise SimulationError(
-            f"{name}{when}: {int(bad.sum())} non-finite value(s), first at {where} "
-            f"({arr[tuple(first)]!r}); refusing to store or write NaN/inf output",
-            time=t,
-        )
-
-
-def _float_array(name: str, value, shape: tuple) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != shape:
-        raise ValueError(f"{name}: shape {arr.shape}, expected {shape}")
-    return arr
-
-
-# ---------------------------------------------------------------------------------------------
-# the data the engine hands over
-# ---------------------------------------------------------------------------------------------
-
-@dataclass
-class FEFrame:
-    """One field output frame, nodal values (integration-point values extrapolated and averaged).
-
-    ``COPEN`` is defined on the surface nodes only (NaN elsewhere, checked against the mesh by
-    :class:`FEResult`); every other array must be finite.
-    """
-
-    t: float  # [s]
-    u: np.ndarray  # (n_node, 2) [m] displacement U (U1, U2)
-    LE: np.ndarray  # (n_node, 4) [-] log strain ln V: LE11, LE22, LE12 (tensor, not engineering), LE33
-    S: np.ndarray  # (n_node, 4) [Pa] Cauchy stress: S11, S22, S12, S33
-    CPRESS: np.ndarray  # (n_node,) [Pa] contact pressure (0 off the contact)
-    COPEN: np.ndarray  # (n_node,) [m] gap to the plate on surface nodes (NaN elsewhere)
-
-    def __post_init__(self):
-        self.t = float(self.t)
-        if not math.isfinite(self.t):
-            raise SimulationError(f"frame time t = {self.t!r}: not finite", time=None)
-        u = np.asarray(self.u, dtype=float)
-        if u.ndim != 2 or u.shape[1] != 2:
-            raise ValueError(f"frame at t = {self.t:g} s: u has shape {u.shape}, expected (n_node, 2)")
-        n = u.shape[0]
-        self.u = u
-        self.LE = _float_array("LE", self.LE, (n, 4))
-        self.S = _float_array("S", self.S, (n, 4))
-        self.CPRESS = _float_array("CPRESS", self.CPRESS, (n,))
-        self.COPEN = _float_array("COPEN", self.COPEN, (n,))
-        self.check()
-
-    @property
-    def n_node(self) -> int:
-        return self.u.shape[0]
-
-    def check(self, surface: np.ndarray | None = None) -> None:
-        """Raise SimulationError on a non-finite value (``COPEN``: on the ``surface`` nodes only)."""
-        for name in ("u", "LE", "S", "CPRESS"):
-            _non_finite(f"frame {name}", getattr(self, name), self.t)
-        if surface is not None:
-            surface = np.asarray(surface, dtype=np.int64)
-            bad = ~np.isfinite(self.COPEN[surface])
-            if bad.any():
-                node = int(surface[np.flatnonzero(bad)[0]])
-                raise SimulationError(
-                    f"frame COPEN at t = {self.t:.6g} s: {int(bad.sum())} non-finite value(s) on the surface "
-                    f"nodes, first at node {node} ({self.COPEN[node]!r}); refusing to store or write NaN/inf "
-                    f"output (COPEN may be NaN off the surface only)", time=self.t)
-
-
-@dataclass
-class FEHistory:
-    """Histories, one row per converged increment (plus ``t = 0``). All float arrays finite."""
-
-    t: np.ndarray  # (n,) [s], strictly increasing
-    plate_U2: np.ndarray  # (n,) [m] plate displacement (negative = down)
-    plate_RF2: np.ndarray  # (n,) [N] plate reaction = total contact force (times the out-of-plane thickness)
-    plate_control: np.ndarray  # (n,) int: 0 force-controlled, 1 displacement-controlled, 2 released
-    contact_force: np.ndarray  # (n,) [N]
-    contact_half_width: np.ndarray  # (n,) [m]
-    sensors: dict[str, dict[str, np.ndarray]]  # name -> {"U2": (n,) [m], "LE22": (n,) [-], "S22": (n,) [Pa]}
-    newton_iterations: np.ndarray  # (n,) int per increment (0 in the t = 0 row)
-    cutbacks: np.ndarray  # (n,) int per increment
-
-    def __post_init__(self):
-        t = np.asarray(self.t, dtype=float)
-        if t.ndim != 1 or len(t) < 1:
-            raise ValueError(f"history t: shape {t.shape}, expected (n,) with n >= 1")
-        n = len(t)
-        _non_finite("history t", t, None, what="row")
-        if n > 1 and not np.all(np.diff(t) > 0):
-            k = int(np.flatnonzero(np.diff(t) <= 0)[0])
-            raise ValueError(f"history t must increase strictly: t[{k}] = {t[k]!r}, t[{k + 1}] = {t[k + 1]!r}")
-        self.t = t
-        for name in ("plate_U2", "plate_RF2", "contact_force", "contact_half_width"):
-            arr = _float_array(f"history {name}", getattr(self, name), (n,))
-            _non_finite(f"history {name}", arr, None, what="row")
-            setattr(self, name, arr)
-        for name in ("plate_control", "newton_iterations", "cutbacks"):
-            raw = np.asarray(getattr(self, name))
-            if raw.shape != (n,):
-                raise ValueError(f"history {name}: shape {raw.shape}, expected ({n},)")
-            if raw.dtype.kind == "f":
-                _non_finite(f"history {name}", raw, None, what="row")
-                if np.any(raw != np.round(raw)):
-                    raise ValueError(f"history {name}: integers expected")
-            arr = raw.astype(np.int64)
-            if name != "plate_control" and np.any(arr < 0):
-                raise ValueError(f"history {name}: counts must be >= 0")
-            setattr(self, name, arr)
-        bad = ~np.isin(self.plate_control, list(CONTROL_CODES))
-        if bad.any():
-            raise ValueError(f"history plate_control: code {int(self.plate_control[bad][0])}, allowed {CONTROL_CODES}")
-        sensors = {}
-        for name, q in self.sensors.items():
-            if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_]+", name):
-                raise ValueError(f"sensor name {name!r}: letters, digits and '_' only (it names files and columns)")
-            missing = [k for k in SENSOR_QUANTITIES if k not in q]
-            extra = [k for k in q if k not in SENSOR_QUANTITIES]
-            if missing or extra:
-                raise ValueError(f"sensor {name!r}: quantities {sorted(q)}, expected {list(SENSOR_QUANTITIES)}")
-            sensors[name] = {}
-            for k in SENSOR_QUANTITIES:
-                arr = _float_array(f"sensor {name} {k}", q[k], (n,))
-                _non_finite(f"history sensor {name} {k}", arr, None, what="row")
-                sensors[name][k] = arr
-        self.sensors = sensors
-
-    @property
-    def n(self) -> int:
-        return len(self.t)
-
-    def check(self) -> None:
-        """Re-check finiteness (arrays are mutable; :meth:`FEResult.write` calls this)."""
-        for name in ("t", "plate_U2", "plate_RF2", "contact_force", "contact_half_width"):
-            _non_finite(f"history {name}", getattr(self, name), None, what="row")
-        for sname, q in self.sensors.items():
-            for k, arr in q.items():
-                _non_finite(f"history sensor {sname} {k}", arr, None, what="row")
-
-    def columns(self) -> dict[str, np.ndarray]:
-        """Every history as a named column with its unit, Abaqus names (module docstring)."""
-        cols: dict[str, np.ndarray] = {
-            "time [s]": self.t,
-            "U2_plate [m]": self.plate_U2,
-            "RF2_plate [N]": self.plate_RF2,
-        }
-        for name, q in self.sensors.items():
-            for k, unit in SENSOR_QUANTITIES.items():
-                cols[f"{k}_{name} [{unit}]"] = q[k]
-        cols["contact_force [N]"] = self.contact_force
-        cols["contact_half_width [m]"] = self.contact_half_width
-        cols[f"control_plate [{CONTROL_LABEL}]"] = self.plate_control
-        cols["newton_iterations [-]"] = self.newton_iterations
-        cols["cutbacks [-]"] = self.cutbacks
-        return cols
+def history_columns(h: FEHistory) -> dict[str, np.ndarray]:
+    """Every history as a named column with its unit, Abaqus names (module docstring)."""
+    cols: dict[str, np.ndarray] = {
+        "time [s]": h.t,
+        "U2_plate [m]": h.plate_U2,
+        "RF2_plate [N]": h.plate_RF2,
+    }
+    for name, q in h.sensors.items():
+        for k, unit in SENSOR_QUANTITIES.items():
+            cols[f"{k}_{name} [{unit}]"] = q[k]
+    cols["contact_force [N]"] = h.contact_force
+    cols["contact_half_width [m]"] = h.contact_half_width
+    cols[f"control_plate [{CONTROL_LABEL}]"] = h.plate_control
+    cols["newton_iterations [-]"] = h.newton_iterations
+    cols["cutbacks [-]"] = h.cutbacks
+    return cols
 
 
 INT_COLUMNS = ("control_plate", "newton_iterations", "cutbacks")
@@ -283,15 +141,6 @@ INT_COLUMNS = ("control_plate", "newton_iterations", "cutbacks")
 # ---------------------------------------------------------------------------------------------
 # fields
 # ---------------------------------------------------------------------------------------------
-
-def tensor_shear(le_engineering: np.ndarray) -> np.ndarray:
-    """(..., 4) strains (11, 22, 12, 33) with engineering shear ``2 (ln V)_12`` -> a copy with the
-    tensor shear ``(ln V)_12`` that :class:`FEFrame` takes. (:mod:`fingersim.engine.fe.assembly`
-    outputs LE with engineering shear, as Abaqus reports it.)"""
-    out = np.array(le_engineering, dtype=float, copy=True)
-    out[..., I12] *= 0.5
-    return out
-
 
 def tensor9(c: np.ndarray) -> np.ndarray:
     """(n, 4) components (11, 22, 12, 33), tensor shear -> (n, 9) row-major 3 x 3 symmetric tensors."""
@@ -478,7 +327,7 @@ class FEResult:
         return paths
 
     def write_csv(self, path: Path) -> Path:
-        cols = self.history.columns()
+        cols = history_columns(self.history)
         names = list(cols)
         ints = [k.split(" [", 1)[0] in INT_COLUMNS for k in names]
         buf = io.StringIO()

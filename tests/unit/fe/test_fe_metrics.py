@@ -17,10 +17,10 @@ import math
 import numpy as np
 import pytest
 
+from fingersim.engine.fe.output import FEFrame, FEHistory
 from fingersim.post.fe_metrics import (
     SEED001, UNITS, Protocol, fe_summary, recovery_time, residual_LE22, study_row, units_table, value_at,
 )
-from fingersim.results.fe import FEFrame, FEHistory
 
 A1, A, B, TAU = 0.10, 0.10, 0.15, 0.3
 

@@ -18,13 +18,12 @@ import numpy as np
 import pytest
 
 from fingersim.case.fe import Geometry
+from fingersim.engine.fe.output import FEFrame, FEHistory, tensor_shear
 from fingersim.errors import SimulationError
 from fingersim.model.fe.geometry import element_areas, fingertip_mesh
 from fingersim.post import fe_plots
 from fingersim.post.fe_metrics import fe_summary, study_row
-from fingersim.results.fe import (
-    FIGURES, FEFrame, FEHistory, FEResult, pvd_text, read_history, read_pvd, tensor9, tensor_shear,
-)
+from fingersim.results.fe import FIGURES, FEResult, pvd_text, read_history, read_pvd, tensor9
 
 mm = 1e-3
 FRAME_TIMES = (0.0, 1.0, 6.0, 7.0, 17.0)

@@ -18,5 +18,50 @@ quasi-static viscous step.
 * :mod:`fingersim.engine.fe.predictor`: where an increment starts (rate predictor, predicted
   contact zone).
 * :mod:`fingersim.engine.fe.procedure`: the increment loop (CETOL, cutbacks, breakpoints).
+* :mod:`fingersim.engine.fe.record`: what a run records (histories, field frames);
+  :mod:`fingersim.engine.fe.output`: what it hands over (:class:`~fingersim.engine.fe.output.FEOutput`).
+
+The entry point is :func:`run`.
 """
+from __future__ import annotations
+
+import time as _time
+from typing import Callable
+
 import fingersim._jit  # noqa: F401  (numba cache keyed on the kernels' sources; before any @njit)
+from fingersim.case.fe import Procedure
+from fingersim.engine.fe.newton import Solver
+from fingersim.engine.fe.output import FEOutput
+from fingersim.engine.fe.procedure import run_procedure
+from fingersim.engine.fe.record import Recorder
+from fingersim.errors import SimulationError
+from fingersim.model.fe.model import FEModel
+
+
+def run(model: FEModel, procedure: Procedure, frame_times, *, progress: Callable[[float, float], None] | None = None,
+        backend: str = "auto") -> FEOutput:
+    """Run the quasi-static viscous step of ``model`` with the case's ``procedure`` section;
+    field frames at ``frame_times`` [s] (the step lands on them). ``progress(t, duration)``
+    after every increment; ``backend``: the linear solver
+    (:func:`fingersim.engine.fe.linear.linear_solver`).
+
+    Raises :class:`~fingersim.errors.SimulationError` on a numerical failure, with ``time`` the
+    time of the failed increment and ``partial`` the :class:`FEOutput` up to the last
+    converged increment (``status = "failed"``; None if not even t = 0 was recorded). ``wall_time``: the solver's set-up, the
+    procedure and its recording [s].
+    """
+    t0 = _time.perf_counter()
+    solver = Solver(model, procedure, backend)
+    recorder = Recorder(model, frame_times, pattern=solver.pattern)
+
+    def output(**status) -> FEOutput:
+        return recorder.output(solver.log, linear_solver=solver.solver.backend,
+                               factorizations=int(solver.solver.n_factorizations),
+                               wall_time=_time.perf_counter() - t0, **status)
+
+    try:
+        run_procedure(solver, frame_times, on_increment=recorder.record, progress=progress)
+    except SimulationError as err:
+        err.partial = output(status="failed", message=str(err)) if recorder.n_rows else None
+        raise
+    return output()

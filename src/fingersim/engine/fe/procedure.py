@@ -31,12 +31,10 @@ from typing import Callable
 
 import numpy as np
 
-from fingersim.case.fe import Procedure
 from fingersim.engine.fe.newton import NewtonFailure, Solver
 from fingersim.engine.fe.predictor import predict
-from fingersim.engine.fe.state import IncrementRecord
+from fingersim.engine.fe.state import FEState, Increment, IncrementRecord
 from fingersim.errors import SimulationError
-from fingersim.model.fe.model import FEModel
 
 log = logging.getLogger(__name__)
 
@@ -69,19 +67,21 @@ def viscous_error(material, visc_old: np.ndarray, visc_new: np.ndarray, dt: floa
     return float(np.abs(diff).max() * dt / (2.0 * mu0))
 
 
-def run_procedure(model: FEModel, procedure: Procedure, frame_times, progress: ProgressFn | None = None,
-                  on_increment=None, backend: str = "auto"):
-    """Run the step. ``on_increment(state, f_int, record, mode, solver)`` is called after every
-    converged increment (and once for t = 0). Raises SimulationError with ``.partial`` = the last
-    converged FEState on failure."""
-    solver = Solver(model, procedure, backend)
-    mesh = model.mesh
+def run_procedure(solver: Solver, frame_times, *, on_increment: Callable[[Increment], None] | None = None,
+                  progress: ProgressFn | None = None) -> FEState:
+    """Run the step of ``solver.model`` with the increments of ``solver.procedure``, landing on
+    ``frame_times`` [s]; returns the final state. ``on_increment`` is called with every
+    converged :class:`~fingersim.engine.fe.state.Increment` (t = 0 first), ``progress(t,
+    duration)`` after each. Raises SimulationError (with the time of the failed increment) when
+    Newton fails at the minimum increment."""
+    model = solver.model
+    s = solver.procedure
     state = solver.new_state()
     breaks = sorted(set(float(x) for x in model.amp_time if 0 < x <= model.duration)
                     | {float(x) for x in frame_times if 0 < x <= model.duration} | {model.duration})
     if on_increment is not None:
-        on_increment(state, np.zeros(mesh.n_dof), IncrementRecord(0.0, 0.0, 0, 0, 0, 0.0), model.mode(0.0), solver)
-    s = procedure
+        on_increment(Increment(state, state.visc, np.zeros(model.mesh.n_dof), model.mode(0.0),
+                               IncrementRecord(0.0, 0.0, 0, 0, 0, 0.0)))
     dt = s.initial_increment
     prev, prev_dt = None, 0.0  # the state before the last increment, and that increment
     lam_prev, lam_n = None, np.zeros(len(model.surface))  # contact reactions [N] of prev and state
@@ -109,7 +109,7 @@ def run_procedure(model: FEModel, procedure: Procedure, frame_times, progress: P
                     msg = (f"Newton failed at t = {t_new:.6g} s with the minimum increment "
                            f"{dt_try:.3g} s: {why}; the last converged state (t = {state.t:.6g} s) is kept")
                     log.error(msg)
-                    raise SimulationError(msg, time=t_new, partial=state) from None
+                    raise SimulationError(msg, time=t_new) from None
                 dt = max(s.min_increment, 0.25 * dt_try)
                 log.info("cutback at t = %.6g s: %s; dt -> %.3g s", t_new, why, dt)
         rec = IncrementRecord(t_new, dt_try, its, cutbacks, passes, err)
@@ -118,7 +118,7 @@ def run_procedure(model: FEModel, procedure: Procedure, frame_times, progress: P
         state = new
         lam_prev, lam_n = lam_n, np.where(new.active, -f[2 * model.surface + 1], 0.0)
         if on_increment is not None:
-            on_increment(state, f, rec, mode, solver)
+            on_increment(Increment(state, prev.visc, f, mode, rec))
         if progress is not None:
             progress(state.t, model.duration)
         # next increment: grow by the CETOL margin (at most x1.5), within the bounds
@@ -126,4 +126,4 @@ def run_procedure(model: FEModel, procedure: Procedure, frame_times, progress: P
         if cutbacks == 0:
             dt = dt_try * max(1.0, grow) if dt_try >= dt * 0.999 else dt
         dt = float(np.clip(dt, s.min_increment, s.max_increment))
-    return state, solver
+    return state

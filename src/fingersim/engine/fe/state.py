@@ -46,3 +46,15 @@ class RunLog:
     @property
     def newton_iterations(self) -> int:
         return int(sum(r.iterations for r in self.increments))
+
+
+@dataclass(frozen=True)
+class Increment:
+    """A converged increment, as the procedure hands it to its observer (t = 0 first)."""
+
+    state: FEState  # the converged state at its end
+    visc_old: np.ndarray  # the Prony history at its start (the previous converged state's)
+    f_int: np.ndarray  # (n_dof,) [N] internal force at the state (zeros at t = 0)
+    mode: int  # the plate's control mode (fingersim.model.fe.model.CONTROL_MODES)
+    record: IncrementRecord  # dt, Newton iterations, cutbacks, ...
+
