@@ -44,8 +44,8 @@ from fingersim.case.fe import Procedure
 from fingersim.engine.fe.contact import GAP_TOL
 from fingersim.engine.fe.newton import Solver
 from fingersim.engine.fe.procedure import run_procedure
-from fingersim.engine.fe.record import tributary_areas
 from fingersim.materials import Ogden
+from fingersim.model.fe.geometry import tributary_lengths
 from fingersim.model.fe.mesh import Mesh
 from fingersim.model.fe.model import FEModel
 
@@ -130,7 +130,7 @@ def hertz_run():
     model = FEModel(mesh=mesh, material=MATERIAL, thickness=T, formulation="standard", fixed=fixed, surface=top,
                     h0=H, control="force", amp_time=amp_t, amp_value=np.concatenate([[0.0], FORCES]),
                     duration=float(n), sensors={})
-    area = tributary_areas(mesh, top, T)
+    area = tributary_lengths(mesh, top) * T
     levels, checks = [], {"n": 0}
 
     def on_increment(inc):

@@ -36,6 +36,7 @@ from fingersim.model.fe.geometry import (
     shape_gradients,
     skin_area,
     surface_length,
+    tributary_lengths,
 )
 from fingersim.model.fe.mesh import Mesh
 
@@ -426,3 +427,44 @@ def test_rectangle_mesh_sets_and_area(kind):
     assert len(m.node_sets["bottom"]) == 2 * 3 + 1
     with pytest.raises(CaseError):
         rectangle_mesh("CPE4", 1, 1)
+
+
+# -- tributary lengths (the contact pressure's weights) ----------------------------------------
+
+@pytest.mark.parametrize("kind", ["CPE8", "CPE6"])
+def test_tributary_lengths_of_a_straight_edge_are_the_consistent_load(kind):
+    """A straight quadratic face of length L: L/6 at each corner, 2L/3 at the mid-side node
+    (int N_i ds of the quadratic shape functions), summed where faces meet."""
+    nx, lx = 3, 3e-3
+    m = rectangle_mesh(kind, nx, 2, lx, 1e-3)
+    top = m.node_sets["top"]
+    w = tributary_lengths(m, top, node_set="top")
+    L = lx / nx
+    k = np.rint(m.nodes[top, 0] / (0.5 * L)).astype(int)  # 0, 1, ..., 2 nx along the edge
+    expected = np.where(k % 2 == 1, 2 * L / 3, np.where((k == 0) | (k == 2 * nx), L / 6, L / 3))
+    np.testing.assert_allclose(w, expected, rtol=1e-13)
+    assert w.sum() == pytest.approx(lx, rel=1e-13)
+
+
+@pytest.mark.parametrize("kind", ["CPE8", "CPE6"])
+def test_tributary_lengths_on_a_circular_arc_sum_to_the_arc_length(kind):
+    """The outer surface of a fixed_outer fingertip with a circular outer profile (r = 8 mm,
+    every surface node on the circle): the weights sum to the quarter circle's length pi r / 2,
+    converging as h^4 (quadratic faces); the chords alone are 1e-3 short."""
+    r = 8e-3
+    errs = []
+    for rho in (0.5, 1.0):
+        m = fingertip_mesh(Geometry(variant="fixed_outer", outer_half_width="8 mm", outer_height="8 mm",
+                                    skin_thickness="3 mm", n_through=4, element=kind, refinement=rho))
+        surf = m.node_sets["surface"]
+        np.testing.assert_allclose(np.hypot(*m.nodes[surf].T), r, rtol=1e-14)
+        w = tributary_lengths(m, surf)
+        assert np.all(w > 0)
+        errs.append(abs(w.sum() / (math.pi * r / 2) - 1))
+        _, _, faces = boundary_faces(m, "surface")
+        chords = np.hypot(*(m.nodes[faces[:, 1]] - m.nodes[faces[:, 0]]).T).sum()
+        assert chords / (math.pi * r / 2) - 1 < -1e-4
+    # measured: 1.2e-6 (15 faces), 5.8e-8 (31 faces)
+    assert errs[0] < 2e-6 and errs[1] < 1e-7
+    assert math.log2(errs[0] / errs[1]) > 3.5
+

@@ -19,13 +19,14 @@ free node penetrates (gap ``g_i = h0 + d - y_i >= -GAP_TOL``).
 
 Contact edge (:meth:`PlateContact.beyond_edge`): near the edge of a smooth contact the
 pressure goes like ``sqrt(a - s)`` (s the distance from the apex), so ``p^2`` is linear in s;
-``p_i = lambda_i / w_i`` with ``w_i`` the node's tributary length (corners L/6, mid-sides
-2L/3 of each quadratic face).
+``p_i = lambda_i / w_i`` with ``w_i`` the node's tributary length
+(:func:`fingersim.model.fe.geometry.tributary_lengths`, the same weights as CPRESS).
 """
 from __future__ import annotations
 
 import numpy as np
 
+from fingersim.model.fe.geometry import tributary_lengths
 from fingersim.model.fe.model import DISP_CONTROL, FORCE_CONTROL, FEModel
 
 GAP_TOL = 1e-9  # [m] penetration allowed to an inactive surface node
@@ -48,7 +49,10 @@ class PlateContact:
         # distance of each candidate from the highest one (the apex)
         apex = mesh.nodes[model.surface[int(np.argmax(self.Y))]]
         self.dist = np.hypot(*(mesh.nodes[model.surface] - apex).T)  # (m,) [m]
-        self.weight = _tributary_weights(mesh, model.surface)  # (m,) [m]
+        w = tributary_lengths(mesh, model.surface)  # (m,) [m]
+        # a candidate on no face of the "surface" set (none in a valid mesh) gets the largest
+        # weight: it only enters the edge prediction
+        self.weight = np.where(w > 0, w, max(float(w.max(initial=0.0)), 1.0))  # (m,) [m]
 
     def fill_rows(self, r: np.ndarray, f: np.ndarray, u: np.ndarray, d: float, t: float, active: np.ndarray,
                   mode: int, d_held: float) -> None:
@@ -120,24 +124,3 @@ class PlateContact:
     def highest_gap_node(self, u: np.ndarray, d: float) -> int:
         """Index into the candidates of the node nearest the plate (the first to touch)."""
         return int(np.argmax(self.Y + u[self.y_dof] - (self.model.h0 + d)))
-
-
-def _tributary_weights(mesh, surface: np.ndarray) -> np.ndarray:
-    """(m,) [m]: consistent-load weight of each surface node (corners L/6, midsides 2 L/3 of
-    each quadratic face; chord lengths), for contact pressures from nodal reactions. Ones if
-    the mesh has no surface faces."""
-    try:
-        from fingersim.model.fe.geometry import boundary_faces
-
-        _, _, faces = boundary_faces(mesh, "surface")
-    except Exception:  # noqa: BLE001  (a mesh without face information: equal weights)
-        return np.ones(len(surface))
-    faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
-    X = mesh.nodes
-    L = np.hypot(*(X[faces[:, 1]] - X[faces[:, 0]]).T)
-    w = np.zeros(mesh.n_node)
-    np.add.at(w, faces[:, 0], L / 6)
-    np.add.at(w, faces[:, 1], L / 6)
-    np.add.at(w, faces[:, 2], 2 * L / 3)
-    w = w[surface]
-    return np.where(w > 0, w, max(float(w.max(initial=0.0)), 1.0))

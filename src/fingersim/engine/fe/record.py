@@ -9,8 +9,8 @@ integration-point values extrapolated to the node in every element holding it an
 
 Frames (at the requested output times, on which the step lands): nodal U, LE (tensor shear),
 S (extrapolated and averaged over the elements), CPRESS = lambda_i / A_i (the node reaction
-over its tributary area, the consistent load weight of the quadratic faces times the
-thickness) and COPEN = h0 + d - y_i on every surface node (held ones too).
+over its tributary area: :func:`~fingersim.model.fe.geometry.tributary_lengths` times the
+out-of-plane thickness) and COPEN = h0 + d - y_i on every surface node (held ones too).
 
 The recorder owns its assemblers: one over all elements (frames) and one over the elements
 holding a sensor node (every other increment: only those rows are read). They evaluate the
@@ -29,26 +29,8 @@ from fingersim.engine.fe.output import FEFrame, FEHistory, FEOutput, tensor_shea
 from fingersim.engine.fe.sparse import CSRPattern
 from fingersim.engine.fe.state import Increment, RunLog
 from fingersim.errors import SimulationError
-from fingersim.model.fe.geometry import boundary_faces
+from fingersim.model.fe.geometry import tributary_lengths
 from fingersim.model.fe.model import FEModel
-
-
-def tributary_areas(mesh, surface: np.ndarray, thickness: float) -> np.ndarray:
-    """(m,) [m^2]: the consistent-load weight of each surface node (corners 1/6, mid 2/3 of each
-    quadratic face's length), times the out-of-plane thickness."""
-    _, _, faces = boundary_faces(mesh, "surface")
-    w = np.zeros(mesh.n_node)
-    X = mesh.nodes
-    for a, b, mid in faces:
-        # arc length of the quadratic edge by 3-point Gauss on its parametrisation
-        L = 0.0
-        for s, wt in ((-np.sqrt(0.6), 5 / 9), (0.0, 8 / 9), (np.sqrt(0.6), 5 / 9)):
-            dx = (s - 0.5) * X[a] + (s + 0.5) * X[b] - 2 * s * X[mid]
-            L += wt * np.hypot(*dx)
-        w[a] += L / 6
-        w[b] += L / 6
-        w[mid] += 2 * L / 3
-    return w[surface] * thickness
 
 
 class Recorder:
@@ -74,7 +56,7 @@ class Recorder:
         self._extrapolation = element_type(mesh.kind).extrapolation  # (nen, nq)
         # per sensor: the elements holding its node and its local index in each
         self._holders = {n: np.nonzero(mesh.elements == model.sensors[n]) for n in self.names}
-        self._area = tributary_areas(mesh, model.surface, model.thickness)  # (m,) [m^2]
+        self._area = tributary_lengths(mesh, model.surface) * model.thickness  # (m,) [m^2]
         self._y_dof = 2 * model.surface + 1
         self._rows: dict[str, list] = {k: [] for k in ("t", "U2", "RF2", "mode", "hw", "it", "cb")}
         self._sens = {n: {"U2": [], "LE22": [], "S22": []} for n in self.names}

@@ -769,6 +769,33 @@ def boundary_faces(mesh: Mesh, node_set: str | np.ndarray) -> tuple[np.ndarray, 
     return e[order].astype(np.int64), f[order].astype(np.int64), nodes[order].astype(np.int64)
 
 
+_GAUSS3 = ((-math.sqrt(0.6), 5.0 / 9.0), (0.0, 8.0 / 9.0), (math.sqrt(0.6), 5.0 / 9.0))  # (s, w) on [-1, 1]
+
+
+def tributary_lengths(mesh: Mesh, surface: np.ndarray, node_set: str = "surface") -> np.ndarray:
+    """(m,) [m]: the consistent-load weight of each node of ``surface`` on the faces of ``node_set``.
+
+    A uniform unit pressure on a quadratic face (corners a, b, mid-side node m; the face
+    ``x(s) = N_a x_a + N_b x_b + N_m x_m``, ``s in [-1, 1]``) loads node i with
+    ``int N_i |x'(s)| ds``. With ``|x'|`` constant along the face (a straight face with its
+    mid-side node in the middle, or an arc parametrised by arc length) that is L/6 at each
+    corner and 2L/3 at the mid-side node, L the face's arc length ``int |x'(s)| ds`` (here by
+    3-point Gauss); these weights, summed over the faces meeting at a node, are returned.
+    Contact pressure = nodal reaction / (weight x out-of-plane thickness) (CPRESS).
+    """
+    _, _, faces = boundary_faces(mesh, node_set)
+    X = mesh.nodes
+    a, b, mid = X[faces[:, 0]], X[faces[:, 1]], X[faces[:, 2]]
+    length = np.zeros(len(faces))
+    for s, wt in _GAUSS3:  # x'(s) = (s - 1/2) x_a + (s + 1/2) x_b - 2 s x_m
+        length += wt * np.hypot(*((s - 0.5) * a + (s + 0.5) * b - 2 * s * mid).T)
+    w = np.zeros(mesh.n_node)
+    np.add.at(w, faces[:, 0], length / 6)
+    np.add.at(w, faces[:, 1], length / 6)
+    np.add.at(w, faces[:, 2], 2 * length / 3)
+    return w[np.asarray(surface, dtype=np.int64)]
+
+
 def _chain_order(faces: np.ndarray) -> np.ndarray:
     """Order of faces (k, 3) following corner 2 -> next corner 1; input order if not one chain."""
     k = len(faces)
