@@ -45,9 +45,9 @@ def _load(case: str):
 
         build_lumped_model(c)  # node references are checked here
     else:
-        from fingersim.model.fe.build import build_material
+        from fingersim.model.fe.build import check_case
 
-        build_material(c)  # the material exists and is Drucker-stable
+        check_case(c)  # the material exists and is Drucker-stable, the geometry can be meshed
     return c
 
 

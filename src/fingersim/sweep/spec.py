@@ -259,9 +259,10 @@ def _base_case(base: Any, root: Path | None) -> tuple[BaseModel, str]:
 
 def _deep_check(case: BaseModel, cache: dict) -> None:
     """What ``fingersim validate`` checks beyond the schema: node references and contact nodes
-    on the plane (lumped), the material exists and is Drucker-stable (FE). Cached across a
-    sweep's points on what the checks read (the network, the contact, the loaded nodes; the
-    material), so that a sweep over load magnitudes builds its model once."""
+    on the plane (lumped), the material exists and is Drucker-stable and the geometry can be
+    meshed (FE). Cached across a sweep's points on what the checks read (the network, the
+    contact, the loaded nodes; the material and the geometry), so that a sweep over load
+    magnitudes builds its model once."""
     from fingersim.case import LumpedCase
 
     if isinstance(case, LumpedCase):
@@ -272,11 +273,11 @@ def _deep_check(case: BaseModel, cache: dict) -> None:
             build_lumped_model(case)
             cache[key] = True
     else:
-        key = case.material.model_dump_json()
+        key = case.material.model_dump_json() + case.geometry.model_dump_json()
         if key not in cache:
-            from fingersim.model.fe.build import build_material
+            from fingersim.model.fe.build import check_case
 
-            build_material(case)
+            check_case(case)
             cache[key] = True
 
 

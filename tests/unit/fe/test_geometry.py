@@ -384,12 +384,56 @@ def checked(**kw) -> Geometry:
     (dict(variant="fixed_outer", outer_half_width="10 mm", outer_height="6 mm", skin_thickness="4 mm"),
      "geometry.skin_thickness"),
     (dict(variant="fixed_outer", skin_thickness="8 mm"), "geometry.skin_thickness"),  # circle r = 8 mm
+    # dimensions: finite, within 0.1 mm .. 10 cm (a fingertip; used by the variant or not)
+    (dict(bone_height="1e308 m"), "geometry.bone_height"),
+    (dict(bone_half_width="inf mm"), "geometry.bone_half_width"),
+    (dict(skin_thickness="50 um"), "geometry.skin_thickness"),
+    (dict(outer_height="2 m"), "geometry.outer_height"),
+    # element sizes, blamed on the field written: the size, or refinement, or what bounds it
+    (dict(contact_size="1e-12 m"), "geometry.contact_size"),  # 1e19 elements
+    (dict(contact_size="1e-320 m"), "geometry.contact_size"),  # denormal
+    (dict(refinement=1e-9), "geometry.refinement"),  # 250 km elements: a 16-DOF mesh otherwise
+    (dict(far_size="1e308 m"), "geometry.far_size"),  # longer than the surface
+    (dict(contact_size="2 mm"), "geometry.contact_size"),  # larger than far_size (the default)
+    (dict(contact_size="5 mm", far_size="5 mm"), "geometry.contact_size"),  # thicker than the skin
+    (dict(skin_thickness="0.2 mm"), "geometry.skin_thickness"),  # thinner than contact_size
+    (dict(refine_width="0.1 mm"), "geometry.refine_width"),  # narrower than contact_size
+    (dict(contact_size="1 mm", far_size="2 mm", refinement=0.25), "geometry.contact_size"),
+    (dict(refinement=0.05), "geometry.refinement"),  # 5 mm elements in a 3 mm skin
+    # too many elements: the driving field among those changed from their defaults
+    (dict(n_through=100000), "geometry.n_through"),
+    (dict(refinement=60), "geometry.refinement"),
+    (dict(contact_size="0.01 mm", refinement=2), "geometry.contact_size"),
 ])
 def test_bad_parameters_name_the_field(kw, field):
     with pytest.raises(CaseError) as exc:
         checked(**kw)
     assert exc.value.field == field
     assert field in str(exc.value)
+
+
+@pytest.mark.parametrize("kw", [
+    dict(),  # the case's defaults
+    dict(refinement=0.5, n_through=2),  # the coarse mesh of the tests
+    dict(skin_thickness="1 mm", refinement=0.25),  # h0 = t exactly
+    dict(contact_size="0.5 mm", refine_width="0.5 mm"),  # h0 = refine_width exactly
+    dict(skin_thickness="0.1 mm", contact_size="0.1 mm", far_size="0.5 mm"),  # the range's ends
+    dict(variant="fixed_outer", outer_half_width="10 cm", outer_height="10 cm", skin_thickness="3 mm"),
+])
+def test_geometries_at_the_limits_are_accepted(kw):
+    g = checked(**kw)
+    assert arc_layout(g).n_arc >= 1
+
+
+def test_a_bad_geometry_is_refused_before_meshing_and_by_a_run():
+    from_case = parse_case({"engine": "fe", "geometry": {"refinement": 1e-9}}).geometry
+    with pytest.raises(CaseError) as exc:
+        fingertip_mesh(from_case)
+    assert exc.value.field == "geometry.refinement"
+    assert "250000 m" in str(exc.value)
+    with pytest.raises(CaseError) as exc:
+        mesh_dof(from_case)
+    assert exc.value.field == "geometry.refinement"
 
 
 def test_fixed_outer_just_below_the_curvature_limit_is_valid():

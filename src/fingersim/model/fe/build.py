@@ -12,7 +12,7 @@ import numpy as np
 from fingersim.case.fe import FECase
 from fingersim.errors import CaseError
 from fingersim.materials import drucker_stability, load_material
-from fingersim.model.fe.geometry import fingertip_mesh
+from fingersim.model.fe.geometry import check_geometry, fingertip_mesh
 from fingersim.model.fe.io import read_mesh, with_sensors
 from fingersim.model.fe.mesh import Mesh
 from fingersim.model.fe.model import FEModel
@@ -39,6 +39,15 @@ def build_material(case: FECase):
         where = ", ".join(f"{f.mode} at nominal strain {f.nominal_strain:.3g}" for f in check.failures[:3])
         raise CaseError("material.name", case.material.name, f"Drucker-unstable Ogden parameters ({where})")
     return mat
+
+
+def check_case(case: FECase) -> None:
+    """What can be checked of an FE case without meshing it: the material exists and is
+    Drucker-stable, the parametric geometry can be meshed (:func:`~fingersim.model.fe.geometry.check_geometry`;
+    a mesh file is checked when it is read). Raises CaseError naming the field."""
+    build_material(case)
+    if not case.geometry.mesh_file:
+        check_geometry(case.geometry)
 
 
 def build_fe_model(case: FECase, mesh: Mesh | None = None, material=None) -> FEModel:

@@ -88,7 +88,11 @@ ELEMENTS = ("CPE8", "CPE6")
 OFFSET_TOLERANCE = 1e-3  # max distance of the offset spline from the exact offset, relative to t
 MAX_BLOCK_TURN = math.radians(7.5)  # max turn of the normal across one mapped block [rad]
 MAX_GROWTH = 1.3  # max ratio of consecutive element sizes along the arc
-MAX_NODES = 2_000_000  # refuse meshes larger than this (a unit slip, e.g. mm given as m)
+# What check_geometry accepts (a fingertip section, meshed by a 2D direct solver's budget):
+DIMENSION_RANGE = (1e-4, 0.1)  # [m] every dimension of the section: 0.1 mm to 10 cm (one decimetre)
+MAX_ELEMENTS = 500_000  # at most this many elements (~1.5 M nodes as CPE8): beyond, a unit slip
+SECTION_DIMENSIONS = ("skin_thickness", "bone_half_width", "bone_height", "outer_half_width", "outer_height")
+SIZE_FIELDS = ("contact_size", "far_size", "n_through")  # with refinement, what sets the element count
 
 # gmsh element types (gmsh reference manual, "MSH file format")
 GMSH_QUAD8 = 16
@@ -155,45 +159,121 @@ def skin_area(g: Geometry) -> float:
 
 
 def check_geometry(g: Geometry) -> None:
-    """Refuse a fingertip that cannot be meshed, with a CaseError naming the field.
+    """Refuse a fingertip section that cannot be meshed sensibly, with a CaseError naming the
+    field the user wrote (``geometry.contact_size``), its value and what is allowed.
 
-    The skin must be a valid offset (``fixed_outer``: thinner than the smallest radius of
-    curvature of the outer ellipse), the sizes must grow away from the contact
-    (``far_size >= contact_size``), the refined width and the contact size must fit on the outer
-    surface, and the mesh must have at most :data:`MAX_NODES` nodes.
+    In this order:
+
+    * every dimension of the section (:data:`SECTION_DIMENSIONS`, both variants' ones) is
+      within :data:`DIMENSION_RANGE` (0.1 mm to 10 cm: a fingertip, not a unit slip);
+    * ``fixed_outer``: the skin is thinner than the smallest radius of curvature of the outer
+      ellipse (a thicker inward offset has cusps);
+    * the element sizes ``h0 = contact_size / refinement`` (under the plate) and
+      ``h1 = far_size / refinement`` (at the base) are finite and positive, grow away from
+      the contact (``far_size >= contact_size``), and are no larger than what they mesh: h0 at
+      most the skin thickness and the refined width (at least one element through the skin
+      and across ``refine_width``), h1 at most the outer surface's arc length, which also
+      bounds ``refine_width``;
+    * the mesh has at most :data:`MAX_ELEMENTS` elements (estimated from the sizes, then
+      counted from the layout).
+
+    A size rule broken by ``h0`` or ``h1`` blames the size field, or ``refinement`` if that is
+    what differs from its default while the size field does not. Too many elements blames the
+    field among ``contact_size``, ``far_size``, ``n_through`` and ``refinement`` (those that
+    differ from their defaults) whose default alone would shrink the mesh the most.
     """
     if not isinstance(g, Geometry):
         raise CaseError("geometry", type(g).__name__, "a fingersim.case.fe.Geometry section")
-    if g.far_size < g.contact_size:
-        raise CaseError("geometry.far_size", g.far_size,
-                        f">= contact_size ({g.contact_size:g} m): sizes grow away from the contact")
+    lo, hi = DIMENSION_RANGE
+    for name in SECTION_DIMENSIONS:
+        v = getattr(g, name)
+        if not (math.isfinite(v) and lo <= v <= hi):
+            raise CaseError(f"geometry.{name}", _m(v), f"a fingertip dimension within {lo * 1e3:g} mm .. "
+                                                       f"{hi * 1e2:g} cm; check the units")
     t = g.skin_thickness
     if g.variant == "fixed_outer":
         a, b = g.outer_half_width, g.outer_height
         r_min = min(b * b / a, a * a / b)
         if not t < r_min:
-            raise CaseError("geometry.skin_thickness", t,
+            raise CaseError("geometry.skin_thickness", _m(t),
                             f"< {r_min:g} m, the smallest radius of curvature of the outer ellipse "
                             f"(min(b^2/a, a^2/b)): a thicker inward offset has cusps")
     length = surface_length(g)
+    h0, h1 = g.contact_size / g.refinement, g.far_size / g.refinement
+    for name, h in (("contact_size", h0), ("far_size", h1)):
+        if not (math.isfinite(h) and h > 0.0):
+            field = _size_blame(g, name)
+            raise CaseError(f"geometry.{field}", _value(g, field),
+                            f"needs {name} / refinement finite and > 0 (here {h:g} m)")
+    if g.far_size < g.contact_size:
+        changed = _changed(g)
+        field = "contact_size" if ("contact_size" in changed and "far_size" not in changed) else "far_size"
+        other = "far_size" if field == "contact_size" else "contact_size"
+        relation = "<=" if field == "contact_size" else ">="
+        raise CaseError(f"geometry.{field}", _value(g, field),
+                        f"{relation} {other} ({getattr(g, other):g} m): sizes grow away from the contact")
     if g.refine_width > length:
-        raise CaseError("geometry.refine_width", g.refine_width,
+        raise CaseError("geometry.refine_width", _m(g.refine_width),
                         f"<= {length:g} m, the arc length of the outer surface")
-    if g.contact_size > length:
-        raise CaseError("geometry.contact_size", g.contact_size,
-                        f"<= {length:g} m, the arc length of the outer surface")
-    # a lower bound first (cheap, and guards the layout itself against a unit slip)
-    rho = g.refinement
-    w = g.refine_width
-    n_arc_min = w * rho / g.contact_size + (length - w) * rho / g.far_size
-    n_t = max(1, round(t * rho / g.contact_size) if g.n_through is None else round(g.n_through * rho))
-    n_nodes = int(min(3.0 * n_arc_min * n_t, 1e18))
-    if n_nodes <= MAX_NODES:
-        n_nodes = _dof(g, _layout_for(g, rho)) // 2
-    if n_nodes > MAX_NODES:
-        key = "refinement" if rho != 1.0 else "contact_size"
-        raise CaseError(f"geometry.{key}", getattr(g, key),
-                        f"a mesh of at most {MAX_NODES} nodes (this one: about {n_nodes}); check the units [m]")
+    for name, h, limit, bound, what in (
+            ("contact_size", h0, t, "skin_thickness", "the skin thickness (one element through it)"),
+            ("contact_size", h0, g.refine_width, "refine_width", "refine_width (one element across it)"),
+            ("far_size", h1, length, None, "the arc length of the outer surface")):
+        if h > limit:
+            field = _size_blame(g, name, bound)
+            raise CaseError(f"geometry.{field}", _value(g, field),
+                            f"needs {name} / refinement = {h:g} m at most {limit:g} m, {what}")
+    n = _element_count(g)
+    if n > MAX_ELEMENTS:
+        changed = [f for f in (*SIZE_FIELDS, "refinement") if f in _changed(g)] or ["contact_size"]
+        field = min(changed, key=lambda f: _element_count(g.model_copy(update={f: getattr(_default(), f)})))
+        hint = "" if field in ("refinement", "n_through") else "; check the units"
+        raise CaseError(f"geometry.{field}", _value(g, field),
+                        f"a mesh of at most {MAX_ELEMENTS} elements (this one: about {n:.3g}){hint}")
+
+
+@lru_cache(maxsize=1)
+def _default() -> Geometry:
+    return Geometry()
+
+
+def _changed(g: Geometry) -> set[str]:
+    """The fields of ``g`` that differ from the section's defaults."""
+    d = _default()
+    return {name for name in Geometry.model_fields if getattr(g, name) != getattr(d, name)}
+
+
+def _size_blame(g: Geometry, size: str, limit: str | None = None) -> str:
+    """The field to blame for an element size ``size / refinement`` out of bounds (``limit``:
+    the field bounding it): the first of ``size``, ``refinement``, ``limit`` that differs from
+    its default (``size`` if none does)."""
+    changed = _changed(g)
+    return next((f for f in (size, "refinement", limit) if f is not None and f in changed), size)
+
+
+def _m(v: float) -> str:
+    return f"{v:g} m"
+
+
+def _value(g: Geometry, field: str):
+    """The value of ``field`` as an error shows it (lengths with their unit)."""
+    v = getattr(g, field)
+    return v if field in ("refinement", "n_through") else _m(v)
+
+
+def _element_count(g: Geometry) -> float:
+    """Elements of the mesh of ``g`` (sizes already checked): a lower bound from the sizes,
+    then, if that is within :data:`MAX_ELEMENTS`, the exact count of the layout."""
+    rho, t, w = g.refinement, g.skin_thickness, g.refine_width
+    length = surface_length(g)
+    n_arc = w * rho / g.contact_size + (length - w) * rho / g.far_size
+    n_t = max(1.0, t * rho / g.contact_size if g.n_through is None else g.n_through * rho)
+    per_quad = 2 if g.element == "CPE6" else 1
+    n = n_arc * n_t * per_quad
+    if n <= MAX_ELEMENTS:
+        lay = _layout_for(g, rho)
+        n = lay.n_arc * lay.n_through * per_quad
+    return n
 
 
 def arc_layout(g: Geometry) -> "ArcLayout":
@@ -234,15 +314,18 @@ def geometry_for_dof(target_dof: int, **fields_) -> Geometry:
     rho0 = math.sqrt(target / mesh_dof(base))
     best = None
     for rho in rho0 * np.exp(np.linspace(-0.7, 0.7, 281)):
-        dof = _dof(base, _layout_for(base, float(rho)))
-        if dof // 2 > MAX_NODES:
+        lay = _layout_for(base, float(rho))
+        if lay.n_arc * lay.n_through * (2 if base.element == "CPE6" else 1) > MAX_ELEMENTS:
             continue
+        dof = _dof(base, lay)
         err = abs(dof - target)
         if best is None or err < best[0]:
             best = (err, float(rho))
     if best is None:
-        raise CaseError("geometry.target_dof", target_dof, f"a mesh of at most {MAX_NODES} nodes")
-    return Geometry(**fields_, refinement=best[1])
+        raise CaseError("geometry.target_dof", target_dof, f"a mesh of at most {MAX_ELEMENTS} elements")
+    g = Geometry(**fields_, refinement=best[1])
+    check_geometry(g)
+    return g
 
 
 def quarter_perimeter(a: float, b: float) -> float:
