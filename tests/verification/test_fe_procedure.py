@@ -42,6 +42,7 @@ from fingersim.case.fe import Procedure
 from fingersim.engine.fe.contact import GAP_TOL
 from fingersim.engine.fe import run as run_fe
 from fingersim.engine.fe.newton import Solver
+from fingersim.engine.fe.output import FEOutput
 from fingersim.engine.fe.procedure import run_procedure
 from fingersim.errors import CaseError, SimulationError
 from fingersim.materials import load_material
@@ -333,3 +334,29 @@ def test_newton_failure_names_the_time_the_increment_and_the_worst_place():
     assert "worst: node" in msg and "element" in msg
     partial = ei.value.partial
     assert partial is not None and partial.history.t[-1] < 2.0
+
+
+def test_the_engine_hands_over_the_run_up_to_the_last_converged_increment_on_failure():
+    """fingersim.engine.fe.run on the failing case above: SimulationError with the time of the
+    failed increment and, as ``partial``, the FEOutput of the converged increments (status
+    "failed", the message, the statistics), the same shape as a finished run's output."""
+    case = parse_case({"engine": "fe", "name": "fail",
+                       "geometry": {"refinement": 0.5, "n_through": 2},
+                       "procedure": {"duration": "2 s", "max_iterations": 2, "min_increment": "0.05 s",
+                                     "initial_increment": "0.05 s", "max_increment": "0.05 s"},
+                       "plate": {"time": ["0 s", "1 s", "2 s"], "force": ["0 N", "60 N", "60 N"]}})
+    model = build_fe_model(case)
+    with pytest.raises(SimulationError) as ei:
+        run_fe(model, case.procedure, [0.0, 1.0, 2.0])
+    err = ei.value
+    out = err.partial
+    assert isinstance(out, FEOutput)
+    assert out.status == "failed" and out.message == str(err)
+    h = out.history
+    assert h.t[0] == 0.0 and h.n == out.increments + 1 >= 2  # t = 0 and the converged increments
+    assert h.t[-1] < err.time <= h.t[-1] + 0.05 + 1e-12  # failed on the increment after the last row
+    assert np.all(np.diff(h.plate_RF2) > 0) and h.plate_RF2[-1] == pytest.approx(60.0 * h.t[-1], rel=1e-6)
+    assert [fr.t for fr in out.frames] == [0.0]  # the frame at 1 s was not reached
+    assert out.n_dof == model.mesh.n_dof and out.newton_iterations == int(h.newton_iterations.sum())
+    assert out.factorizations >= 1 and 0.0 < out.assembly_time < out.wall_time
+

@@ -47,8 +47,8 @@ def run(model: FEModel, procedure: Procedure, frame_times, *, progress: Callable
 
     Raises :class:`~fingersim.errors.SimulationError` on a numerical failure, with ``time`` the
     time of the failed increment and ``partial`` the :class:`FEOutput` up to the last
-    converged increment (``status = "failed"``; None if not even t = 0 was recorded). ``wall_time``: the solver's set-up, the
-    procedure and its recording [s].
+    converged increment (``status = "failed"``; None if not even t = 0 was recorded).
+    ``wall_time``: the solver's set-up, the procedure and its recording [s].
     """
     t0 = _time.perf_counter()
     solver = Solver(model, procedure, backend)

@@ -30,13 +30,13 @@ def default_backend() -> str:
     return "pardiso"
 
 
-def linear_solver(backend: str = "auto", recycle: bool = True):
+def linear_solver(backend: str = "auto") -> RecycledLU:
     """The linear solver behind Newton (``factor(A)``, ``solve(b)``, ``backend``,
-    ``n_factorizations``). ``backend``: ``"auto"`` (:func:`default_backend`), ``"splu"``
-    (SuperLU with the ordering kept per pattern), or another name of
-    :class:`~fingersim.engine.fe.sparse.LinearSolver` (falling back to splu if absent).
-    ``recycle``: wrap it in :class:`~fingersim.engine.fe.krylov.RecycledLU`."""
+    ``n_factorizations``): :class:`~fingersim.engine.fe.krylov.RecycledLU` around the backend
+    ``"auto"`` (:func:`default_backend`), ``"splu"`` (SuperLU with the ordering kept per
+    pattern), or another name of :class:`~fingersim.engine.fe.sparse.LinearSolver` (falling
+    back to splu if absent)."""
     if backend == "auto":
         backend = default_backend()
     inner = ReorderedSplu() if backend == "splu" else LinearSolver(backend, fallback=True)
-    return RecycledLU(inner) if recycle else inner
+    return RecycledLU(inner)

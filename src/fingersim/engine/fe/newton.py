@@ -47,7 +47,8 @@ log = logging.getLogger(__name__)
 SET_UPDATE_RESIDUAL = 0.1  # [-] x the force scale: residual below which Newton may change the set
 GEO_WEIGHT = 1e6  # [N/m] weight of the constraint rows (gaps) in the residual norm
 # active sets tried in one attempt before it is given up (and the increment cut back): far
-# above what a converging increment needs (measured: at most ~10 on the fingertip benchmarks)
+# above what a converging increment needs (measured: at most 8 on the 3k and 13k DOF creep
+# benchmarks and 4 on the shipped 1 mm and 5 mm cases)
 MAX_CONTACT_PASSES = 60
 
 
@@ -62,7 +63,7 @@ class Solver:
     and ``line_search``. ``backend``: the linear solver (:func:`~fingersim.engine.fe.linear.linear_solver`).
     """
 
-    def __init__(self, model: FEModel, procedure: Procedure, backend: str = "auto", recycle: bool = True):
+    def __init__(self, model: FEModel, procedure: Procedure, backend: str = "auto"):
         self.model = model
         self.procedure = procedure
         mesh = model.mesh
@@ -80,7 +81,7 @@ class Solver:
         if np.any(self.sy < 0):
             raise ValueError("a contact candidate has a fixed y DOF")
         self.contact = PlateContact(model, self.sy, self.nf)
-        self.solver = linear_solver(backend, recycle)
+        self.solver = linear_solver(backend)
         self.log = RunLog()
         # the fixed reduced pattern: K_ff, plus the plate column at the surface rows and the
         # plate row over the columns of the surface rows, plus the (d, d) diagonal
@@ -270,13 +271,12 @@ class Solver:
             if A is None:
                 A = self._matrix(res.data, active, mode)
             t0 = _time.perf_counter()
-            if hasattr(self.solver, "set_accuracy"):
-                # the correction to 1e-6 of the residual (far below the quadratic term of Newton)
-                # but no further than 1 % of the Newton tolerance, in the norm of the exit test
-                # (constraint rows weighted as in _eq_norm): the exit test judges the answer
-                w = np.ones(self.nf + 1)
-                w[self.sy[active]] = GEO_WEIGHT
-                self.solver.set_accuracy(w, atol=max(0.01 * tol, 1e-6 * norm))
+            # the correction to 1e-6 of the residual (far below the quadratic term of Newton) but
+            # no further than 1 % of the Newton tolerance, in the norm of the exit test
+            # (constraint rows weighted as in _eq_norm): the exit test judges the answer
+            w = np.ones(self.nf + 1)
+            w[self.sy[active]] = GEO_WEIGHT
+            self.solver.set_accuracy(w, atol=max(0.01 * tol, 1e-6 * norm))
             try:
                 self.solver.factor(A)
                 dz = -self.solver.solve(r)

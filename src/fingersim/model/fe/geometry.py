@@ -41,12 +41,14 @@ the plate), and along the arc a uniform size ``contact_size`` over the first ``r
 the outer surface (arc length from ``x = 0``, under the plate), then sizes growing in geometric
 progression up to about ``far_size`` at the base. ``refinement`` divides the three sizes and
 multiplies ``n_through`` (``refine_width`` is geometry and is kept); :func:`geometry_for_dof`
-picks it for a target number of degrees of freedom, :func:`mesh_dof` counts them without gmsh. Sizes are measured on the outer surface. The
-strip is cut into blocks by normal lines (each block turning by at most ``MAX_BLOCK_TURN``), so
-that the mapped node lines stay close to the normals although the bone and the surface have
-different lengths. Quadrilaterals (``CPE8``, recombined, second-order incomplete = serendipity)
-or triangles (``CPE6``) of the same strip. Nodes are renumbered compactly by reverse Cuthill-McKee;
-every element is counter-clockwise (Abaqus ordering, see :mod:`fingersim.model.fe.mesh`).
+picks it for a target number of degrees of freedom, :func:`mesh_dof` counts them without gmsh.
+:func:`check_geometry` refuses sections that cannot be meshed sensibly, naming the field. Sizes
+are measured on the outer surface. The strip is cut into blocks by normal lines (each block
+turning by at most ``MAX_BLOCK_TURN``), so that the mapped node lines stay close to the normals
+although the bone and the surface have different lengths. Quadrilaterals (``CPE8``,
+recombined, second-order incomplete = serendipity) or triangles (``CPE6``) of the same strip.
+Nodes are renumbered compactly by reverse Cuthill-McKee; every element is counter-clockwise
+(Abaqus ordering, see :mod:`fingersim.model.fe.mesh`).
 
 Element geometry
 ----------------
@@ -82,7 +84,6 @@ from fingersim.model.fe.mesh import Mesh
 
 log = logging.getLogger(__name__)
 
-VARIANTS = ("uniform_skin", "fixed_outer")
 ELEMENTS = ("CPE8", "CPE6")
 
 OFFSET_TOLERANCE = 1e-3  # max distance of the offset spline from the exact offset, relative to t
@@ -330,7 +331,7 @@ def geometry_for_dof(target_dof: int, **fields_) -> Geometry:
 
 def quarter_perimeter(a: float, b: float) -> float:
     """Arc length [m] of the quarter ellipse with semi-axes a, b [m]: ``a E(1 - b^2/a^2)``."""
-    from scipy.special import ellipe
+    from scipy.special import ellipe  # lazy: 50-100 ms at import, needed to lay out a mesh only
 
     return float(a * ellipe(1.0 - (b / a) ** 2))
 
@@ -376,7 +377,7 @@ def _arc_table(a: float, b: float, t: float, side: float, n: int = 20001):
 
 def _geometric_zone(length: float, h0: float, h1: float) -> tuple[np.ndarray, float]:
     """Sizes (n,) [m] of a zone of ``length`` starting after an element ``h0``, growing to ~``h1``."""
-    from scipy.optimize import brentq
+    from scipy.optimize import brentq  # lazy: 130 ms at import, needed to lay out a mesh only
 
     if length <= 0.0:
         return np.zeros(0), 1.0
@@ -501,7 +502,7 @@ def gmsh_session(model_name: str):
     Serialised by a lock (gmsh is a process-wide state). If the caller already runs gmsh, its
     current model and the options touched here are restored.
     """
-    import gmsh
+    import gmsh  # lazy: loads its shared library (11 ms), needed to mesh only
 
     with _GMSH_LOCK:
         owner = not gmsh.isInitialized()
@@ -725,6 +726,8 @@ def fingertip_mesh(geometry: Geometry | None = None) -> Mesh:
 
 def _rcm_order(elements: np.ndarray, n_node: int) -> np.ndarray:
     """Reverse Cuthill-McKee node order (perm[new] = old) of the node graph of the elements."""
+    # lazy: scipy.sparse.csgraph takes 100 ms to import (it loads scipy.sparse.linalg), needed
+    # to number a new mesh only
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import reverse_cuthill_mckee
 

@@ -89,7 +89,7 @@ def check_mesh(mesh: Mesh, source: str = "mesh", *, reorient: bool = False) -> M
     if same.any():
         e = int(np.flatnonzero(same)[0])
         raise CaseError(f"{source}: element {e}", el[e].tolist(), "distinct nodes in each element")
-    from scipy.spatial import cKDTree
+    from scipy.spatial import cKDTree  # lazy: 90 ms at import, for a mesh file's check only
 
     span = float(np.linalg.norm(mesh.nodes.max(axis=0) - mesh.nodes.min(axis=0)))
     pairs = cKDTree(mesh.nodes).query_pairs(DUPLICATE_TOLERANCE * max(span, 1e-300), output_type="ndarray")
@@ -153,6 +153,7 @@ _ABAQUS_PLANE = {
 
 def _meshio_read(path: Path, file_format: str | None, label: str):
     """meshio's reader without its terminal output and ``sys.exit`` on failure."""
+    # lazy: meshio takes 45 ms to import, needed for a mesh file only
     import meshio
     from meshio._helpers import _filetypes_from_path, reader_map
 
@@ -161,7 +162,7 @@ def _meshio_read(path: Path, file_format: str | None, label: str):
     except meshio.ReadError as exc:
         raise CaseError(label, path.suffix, f"a format meshio reads ({exc})") from None
     if "abaqus" in formats:
-        from meshio.abaqus import _abaqus
+        from meshio.abaqus import _abaqus  # lazy: with meshio, above
 
         for key, value in _ABAQUS_PLANE.items():
             _abaqus.abaqus_to_meshio_type.setdefault(key, value)
@@ -308,7 +309,7 @@ def read_mesh(
 
 def write_msh(mesh: Mesh, path: str | Path, *, binary: bool = False) -> Path:
     """Write ``mesh`` as gmsh MSH 2.2 with its sets and sensors as physical groups; return the path."""
-    import meshio
+    import meshio  # lazy: 45 ms at import, needed to write a mesh file only
 
     path = Path(path)
     label = f"mesh file {path}"
