@@ -36,14 +36,20 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from fingersim.api import run
 from fingersim.case import parse_case
-from fingersim.engine.fe.procedure import GAP_TOL, RELEASED, FEModel, StepSettings, run_procedure
-from fingersim.engine.fe.run import run_fe_model
-from fingersim.errors import CaseError
+from fingersim.case.fe import Procedure
+from fingersim.engine.fe.contact import GAP_TOL
+from fingersim.engine.fe import run as run_fe
+from fingersim.engine.fe.newton import Solver
+from fingersim.engine.fe.output import FEOutput
+from fingersim.engine.fe.procedure import run_procedure
+from fingersim.errors import CaseError, SimulationError
 from fingersim.materials import load_material
 from fingersim.model.fe.build import build_fe_model
 from fingersim.model.fe.io import with_sensors
 from fingersim.model.fe.mesh import Mesh
+from fingersim.model.fe.model import RELEASED, FEModel
 from fingersim.model.fe.geometry import rectangle_mesh as rect_mesh  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -97,9 +103,10 @@ def reference(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return _REF_CACHE[key]
 
 
-def fixed_steps(h: float, **kw) -> StepSettings:
-    """Every increment h (CETOL off): the step lands on 1, 6, 7 s and the frames on the way."""
-    return StepSettings(initial_increment=h, max_increment=h, min_increment=1e-6, cetol=1e9, tolerance=1e-10, **kw)
+def fixed_steps(h: float) -> Procedure:
+    """Every increment h [s] (CETOL off): the step lands on 1, 6, 7 s and the frames on the way."""
+    return Procedure(initial_increment=f"{h!r} s", max_increment=f"{h!r} s", min_increment="1e-6 s", cetol=1e9,
+                     tolerance=1e-10)
 
 
 def rel_err(fe, ref):
@@ -114,16 +121,17 @@ def rel_err(fe, ref):
 @pytest.mark.parametrize("kind", ["CPE8", "CPE6"])
 def test_force_controlled_creep_and_recovery_matches_the_rate_equations(kind):
     model = block_model(kind)
-    settings = StepSettings(initial_increment=0.01, max_increment=0.02, min_increment=1e-6, cetol=2e-5,
-                            tolerance=1e-10)
-    hist, frames, info = run_fe_model(model, settings, FRAMES)
+    procedure = Procedure(initial_increment="0.01 s", max_increment="0.02 s", min_increment="1e-6 s", cetol=2e-5,
+                          tolerance=1e-10)
+    out = run_fe(model, procedure, FRAMES)
+    hist, frames = out.history, out.frames
     t = hist.t
     l1, l2 = reference(t)
     u2_ref = (l1 - 1.0) * LY
     F_t = np.interp(t, SEED_T, SEED_F)
     # CETOL (not max_increment) shaped the grid somewhere: the increments are not uniform
     dts = np.diff(t)
-    assert dts.min() < 0.5 * dts.max() and info["increments"] == len(t) - 1
+    assert dts.min() < 0.5 * dts.max() and out.increments == len(t) - 1
     # plate U2 and the strain at three nodes (surface corner points and the centre)
     assert rel_err(hist.plate_U2, u2_ref) <= 1e-4, rel_err(hist.plate_U2, u2_ref)
     for name in ("top", "corner", "centre"):
@@ -168,7 +176,7 @@ def test_time_convergence_order_two():
     u2_ref = (l1 - 1.0) * LY
     errs = []
     for h in hs:
-        hist, _, _ = run_fe_model(block_model("CPE8"), fixed_steps(h), [])
+        hist = run_fe(block_model("CPE8"), fixed_steps(h), []).history
         idx = np.searchsorted(hist.t, t_check - 1e-9)
         np.testing.assert_allclose(hist.t[idx], t_check, atol=1e-9)
         errs.append(np.abs(hist.plate_U2[idx] - u2_ref).max() / np.abs(u2_ref).max())
@@ -185,9 +193,9 @@ def test_time_convergence_order_two():
 
 def test_displacement_control_reproduces_the_force():
     h = 0.05
-    force_run, _, _ = run_fe_model(block_model("CPE8"), fixed_steps(h), [])
+    force_run = run_fe(block_model("CPE8"), fixed_steps(h), []).history
     disp = block_model("CPE8", control="displacement", amp=(force_run.t, force_run.plate_U2))
-    hist, _, _ = run_fe_model(disp, fixed_steps(h), [])
+    hist = run_fe(disp, fixed_steps(h), []).history
     np.testing.assert_allclose(hist.t, force_run.t, atol=1e-12)
     assert np.all(hist.plate_control == 1)
     F_t = np.interp(hist.t, SEED_T, SEED_F)
@@ -211,13 +219,14 @@ def test_displacement_control_lifted_clear_holds_no_node():
     model = block_model("CPE8", control="displacement", amp=amp)
     seen = []
 
-    def check(state, f, rec, mode, solver):
+    def check(inc):
+        state, rec = inc.state, inc.record
         if state.t > 6.5 + 1e-9:
             top = model.surface
             gap = model.h0 + state.d - (model.mesh.nodes[top, 1] + state.u[2 * top + 1])
             seen.append((rec.iterations, int(state.active.sum()), float(gap.min())))
 
-    run_procedure(model, fixed_steps(h), [], on_increment=check)
+    run_procedure(Solver(model, fixed_steps(h)), [], on_increment=check)
     its, held, gaps = map(np.array, zip(*seen))
     assert len(seen) > 100 and np.all(gaps > 0.0)  # the skin never catches up with the plate
     assert np.all(held == 0)
@@ -237,7 +246,8 @@ def test_partial_contact_invariants_at_every_increment():
     surf = model.surface
     seen = {"n": 0, "active": [], "worst_pen": 0.0}
 
-    def check(state, f, rec, mode, solver):
+    def check(inc):
+        state, f, mode = inc.state, inc.f_int, inc.mode
         y = model.mesh.nodes[surf, 1] + state.u[2 * surf + 1]
         gap = model.h0 + state.d - y
         lam = -f[2 * surf + 1]
@@ -251,8 +261,8 @@ def test_partial_contact_invariants_at_every_increment():
             seen["active"].append((state.t, int(act.sum())))
         seen["n"] += 1
 
-    run_procedure(model, StepSettings(initial_increment=0.05, max_increment=0.25, tolerance=1e-10), FRAMES,
-                  on_increment=check)
+    procedure = Procedure(initial_increment="0.05 s", max_increment="0.25 s", tolerance=1e-10)
+    run_procedure(Solver(model, procedure), FRAMES, on_increment=check)
     n_act = dict(seen["active"])
     t_act = np.array(sorted(n_act))
     counts = np.array([n_act[x] for x in t_act])
@@ -305,8 +315,6 @@ def test_drucker_unstable_material_is_refused(tmp_path):
     assert err.value.value == str(unstable)
     assert "Drucker" in str(err.value)
     # the whole run refuses it too, before any increment
-    from fingersim.api import run
-
     with pytest.raises(CaseError) as err2:
         run(case)
     assert err2.value.field == "material.name"
@@ -314,10 +322,6 @@ def test_drucker_unstable_material_is_refused(tmp_path):
 
 def test_newton_failure_names_the_time_the_increment_and_the_worst_place():
     """A Newton failure at the minimum increment stops with a diagnosis and keeps the last state."""
-    from fingersim.api import run
-    from fingersim.case import parse_case
-    from fingersim.errors import SimulationError
-
     case = parse_case({"engine": "fe", "name": "fail",
                        "geometry": {"refinement": 0.5, "n_through": 2},
                        "procedure": {"duration": "2 s", "max_iterations": 2, "min_increment": "0.05 s",
@@ -330,3 +334,29 @@ def test_newton_failure_names_the_time_the_increment_and_the_worst_place():
     assert "worst: node" in msg and "element" in msg
     partial = ei.value.partial
     assert partial is not None and partial.history.t[-1] < 2.0
+
+
+def test_the_engine_hands_over_the_run_up_to_the_last_converged_increment_on_failure():
+    """fingersim.engine.fe.run on the failing case above: SimulationError with the time of the
+    failed increment and, as ``partial``, the FEOutput of the converged increments (status
+    "failed", the message, the statistics), the same shape as a finished run's output."""
+    case = parse_case({"engine": "fe", "name": "fail",
+                       "geometry": {"refinement": 0.5, "n_through": 2},
+                       "procedure": {"duration": "2 s", "max_iterations": 2, "min_increment": "0.05 s",
+                                     "initial_increment": "0.05 s", "max_increment": "0.05 s"},
+                       "plate": {"time": ["0 s", "1 s", "2 s"], "force": ["0 N", "60 N", "60 N"]}})
+    model = build_fe_model(case)
+    with pytest.raises(SimulationError) as ei:
+        run_fe(model, case.procedure, [0.0, 1.0, 2.0])
+    err = ei.value
+    out = err.partial
+    assert isinstance(out, FEOutput)
+    assert out.status == "failed" and out.message == str(err)
+    h = out.history
+    assert h.t[0] == 0.0 and h.n == out.increments + 1 >= 2  # t = 0 and the converged increments
+    assert h.t[-1] < err.time <= h.t[-1] + 0.05 + 1e-12  # failed on the increment after the last row
+    assert np.all(np.diff(h.plate_RF2) > 0) and h.plate_RF2[-1] == pytest.approx(60.0 * h.t[-1], rel=1e-6)
+    assert [fr.t for fr in out.frames] == [0.0]  # the frame at 1 s was not reached
+    assert out.n_dof == model.mesh.n_dof and out.newton_iterations == int(h.newton_iterations.sum())
+    assert out.factorizations >= 1 and 0.0 < out.assembly_time < out.wall_time
+
