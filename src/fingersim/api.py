@@ -1,9 +1,17 @@
-"""The Python API: what the CLI does, for scripts and notebooks.
+"""The Python API: run one case, write its run directory. What the CLI does, for scripts and
+notebooks::
 
-    >>> import fingersim as fs
-    >>> res = fs.run(fs.shipped_case("seed000_reading_4p6N_340gf"))
-    >>> res.summary["regime"]
-    'stick_slip_then_stop'
+    import fingersim as fs
+    res = fs.run(fs.shipped_case("slide_reading_4p6N_340gf"))   # case -> model -> engine -> summary
+    res.summary["regime"]                                        # 'stick_slip_then_stop'
+    fs.write(res, "results/reading")     # history.h5/.csv, summary.json, case.toml, figures
+
+:func:`run` builds the model (:mod:`fingersim.model`), runs its engine
+(:mod:`fingersim.engine`), reads the metrics off the output (:mod:`fingersim.post`) and returns a
+result (:mod:`fingersim.results`); :func:`write` writes it into its directory atomically, the
+figures drawn by :mod:`fingersim.post`. A numerical failure, or a guard that stops the run, raises
+:class:`~fingersim.errors.SimulationError` whose ``partial`` is the result up to the last good
+step (write it to keep the last converged state).
 """
 from __future__ import annotations
 
@@ -13,10 +21,25 @@ from pathlib import Path
 from typing import Callable
 
 from fingersim._version import __version__
-from fingersim.case import LumpedCase, case_hash, load_case as _load_case, resolve_case_path, shipped_case_names
+from fingersim.case import FECase, LumpedCase, case_hash, load_case as _load_case, resolve_case_path
+from fingersim.case import shipped_case_names
+from fingersim.engine import fe as fe_engine
+from fingersim.engine.lumped.simulate import Settings, simulate
+from fingersim.engine.lumped.stability import stability_limit
 from fingersim.errors import CaseError, SimulationError
+from fingersim.model.fe.build import build_fe_model, check_case as check_fe_case
+from fingersim.model.lumped import build_lumped_model
+from fingersim.post import fe_plots, lumped_plots
+from fingersim.post.fe_metrics import Protocol, run_summary as fe_run_summary
+from fingersim.post.lumped_metrics import run_summary as lumped_run_summary
+from fingersim.results.fe import FEResult
+from fingersim.results.io import atomic_directory
+from fingersim.results.lumped import LumpedResult
 
 log = logging.getLogger(__name__)
+
+Result = LumpedResult | FEResult
+ProgressFn = Callable[[float, float], None]  # (done, total): steps of a lumped run, seconds of an FE step
 
 
 def load_case(path: str | Path):
@@ -32,144 +55,125 @@ def shipped_cases() -> list[str]:
     return shipped_case_names()
 
 
-def lumped_settings(case: LumpedCase):
-    from fingersim.engine.lumped.simulate import Settings
+def check(case) -> None:
+    """What ``fingersim validate`` checks beyond the schema (raises CaseError): the node
+    references and the contact nodes on the plane (lumped); the geometry's sizes and the material,
+    which must exist and be Drucker-stable (FE)."""
+    if isinstance(case, LumpedCase):
+        build_lumped_model(case)
+    elif isinstance(case, FECase):
+        check_fe_case(case)
+    else:
+        raise CaseError("engine", getattr(case, "engine", None), "allowed: lumped, fe")
 
+
+def run(case, progress: ProgressFn | None = None, *, check_stability: bool = True) -> Result:
+    """Run a validated case (or a case file, or a shipped case's name). Returns its result.
+
+    On a numerical failure, or when a guard stops the run, raises SimulationError whose
+    ``.partial`` is a result holding the run up to its last good step."""
+    if isinstance(case, (str, Path)):
+        case = load_case(case)
+    if isinstance(case, LumpedCase):
+        return _run_lumped(case, progress, check_stability)
+    if isinstance(case, FECase):
+        return _run_fe(case, progress)
+    raise CaseError("engine", getattr(case, "engine", None), "allowed: lumped, fe")
+
+
+def write_files(result: Result, directory: str | Path, *, figures: bool = True) -> list[Path]:
+    """Write a result's files into ``directory`` (histories, fields, summary.json, case.toml, and
+    with ``figures`` its PNG figures). Each file atomically; :func:`write` makes the directory whole."""
+    directory = Path(directory)
+    paths = result.write(directory)
+    if figures:
+        paths += (fe_plots if isinstance(result, FEResult) else lumped_plots).figures(result, directory)
+    return paths
+
+
+def write(result: Result, out: str | Path, *, figures: bool = True, overwrite: bool = False) -> Path:
+    """Write a result as the run directory ``out``, atomically: into a temporary directory beside
+    it, moved into place when whole. An earlier run in ``out`` is replaced; any other content only
+    with ``overwrite`` (CaseError otherwise, before anything is written). Returns ``out``."""
+    with atomic_directory(out, overwrite) as tmp:
+        write_files(result, tmp, figures=figures)
+    return Path(out)
+
+
+# ---------------------------------------------------------------------------------------------
+# the two engines
+# ---------------------------------------------------------------------------------------------
+
+def _run_lumped(case: LumpedCase, progress, check_stability: bool) -> LumpedResult:
+    model = build_lumped_model(case)
+    i = case.integrator
+    warnings: list[str] = []
+    h_lim = math.inf
+    if check_stability and case.guards.stability != "off":
+        h_lim = stability_limit(model, i.scheme, i.theta)
+        if i.dt > h_lim:
+            if case.guards.stability == "error":
+                raise CaseError("integrator.dt", f"{i.dt:g} s", f"must be <= {h_lim:.3g} s (stability limit)")
+            msg = (f"integrator.dt = {i.dt:g} s is above the estimated stability limit {h_lim:.3g} s of "
+                   f"the explicit part of {i.scheme}")
+            log.warning(msg)
+            warnings.append(msg)
+    chash = case_hash(case)
+
+    def result(traj, status: str, message: str | None = None) -> LumpedResult:
+        summary = lumped_run_summary(case, model, traj, status=status, message=message, stability_limit=h_lim,
+                                     warnings=warnings, case_hash=chash, version=__version__)
+        return LumpedResult(case, model, traj, summary, chash, __version__, warnings)
+
+    try:
+        traj = simulate(model, lumped_settings(case), progress=progress)
+    except SimulationError as err:
+        if err.partial is not None and len(err.partial.t) >= 2:
+            status = err.partial.status if isinstance(getattr(err.partial, "status", None), str) else "failed"
+            err.partial = result(err.partial, status, str(err))
+        else:
+            err.partial = None
+        raise
+    return result(traj, "ok")
+
+
+def lumped_settings(case: LumpedCase) -> Settings:
     i, s = case.integrator, case.solver
     return Settings(scheme=i.scheme, dt=i.dt, duration=i.duration, theta=i.theta, lcp=s.lcp,
                     tolerance=s.tolerance, max_iterations=s.max_iterations, every=case.output.every,
                     max_rotation=case.guards.max_rotation)
 
 
-def run(case, progress: Callable[[int, int], None] | None = None, *, check_stability: bool = True):
-    """Run a validated case. Returns a result with ``.summary`` and ``.write(dir)``.
-
-    On a numerical failure raises SimulationError whose ``.partial`` is a result holding the
-    run up to its last good step (write it to keep the last converged state).
-    """
-    if isinstance(case, (str, Path)):
-        case = load_case(case)
-    if isinstance(case, LumpedCase):
-        return _run_lumped(case, progress, check_stability)
-    from fingersim.case.fe import FECase
-
-    if isinstance(case, FECase):
-        return _run_fe(case, progress)
-    raise CaseError("engine", getattr(case, "engine", None), "allowed: lumped, fe")
-
-
-def _run_fe(case, progress):
-    """The FE fingertip: mesh, material (Drucker-checked), the VISCO procedure, the metrics."""
-    from fingersim.engine.fe import run as run_engine
-    from fingersim.model.fe.build import build_fe_model
-    from fingersim.post.fe_metrics import Protocol, fe_summary
-    from fingersim.results.fe import FEResult
-
-    model = build_fe_model(case)
-    chash = case_hash(case)
-    warnings: list[str] = []
-    protocol, no_recovery = fe_protocol(case)
-    if no_recovery:
-        warnings.append("no recovery metrics: the load is never released within the step")
-    frames_t = [0.0] + case.frame_times()
-    cb = (lambda t, T: progress(t, T)) if progress is not None else None
-
-    def make(history, frames, info, status):
-        summary = fe_summary(history, frames, protocol, wall_time=info.get("wall_time"))
-        summary.update({"status": status, "case": case.name, **{k: v for k, v in info.items() if k != "wall_time"}})
-        if no_recovery:  # nothing was released: recovery times and residuals would mean nothing
-            for m in summary.get("sensors", {}).values():
-                for k in ("recovery", "residual_LE22", "t_residual"):
-                    m.pop(k, None)
-        wt = info.get("wall_time") or 0.0
-        if wt > 0:
-            summary["assembly_share"] = info.get("assembly_time", 0.0) / wt
-            summary["factorization_share"] = info.get("factor_time", 0.0) / wt
-        return FEResult(case, model.mesh, history, frames, summary, chash, __version__, list(warnings))
-
-    try:
-        out = run_engine(model, case.procedure, frames_t, progress=cb)
-    except SimulationError as err:
-        if err.partial is not None:
-            err.partial = make(err.partial.history, err.partial.frames, {}, f"failed: {err}")
-        raise
-    return make(out.history, out.frames, out.statistics(), "ok")
-
-
-def fe_protocol(case):
+def fe_protocol(case: FECase) -> tuple[Protocol, bool]:
     """(Protocol, no_recovery) of an FE case: the phases of its own load table (force or
     displacement), the release from ``recovery.t_release`` or the table, the end of the step.
     A load never released within the step has no recovery to measure (``no_recovery``)."""
-    from fingersim.post.fe_metrics import Protocol
-
     T = case.procedure.duration
     ph = case.plate.phases()
     tr = case.release_time()
     if tr is None:
-        t1 = min(ph.t_load_end, T)
-        return Protocol(t_load_end=t1, t_unload_start=min(ph.t_unload_start, T), t_release=T, t_end=T), True
+        return Protocol(t_load_end=min(ph.t_load_end, T), t_unload_start=min(ph.t_unload_start, T),
+                        t_release=T, t_end=T), True
     return Protocol(t_load_end=ph.t_load_end, t_unload_start=ph.t_unload_start, t_release=tr, t_end=T,
                     recovery_fraction=case.recovery.fraction), False
 
 
-def _run_lumped(case: LumpedCase, progress, check_stability: bool):
-    from fingersim.engine.lumped.simulate import simulate
-    from fingersim.engine.lumped.stability import stability_limit
-    from fingersim.model.lumped import build_lumped_model
-    from fingersim.post.lumped_metrics import classify, load_ratio
-    from fingersim.results.lumped import LumpedResult
-
-    model = build_lumped_model(case)
-    settings = lumped_settings(case)
-    warnings: list[str] = []
-    h_lim = math.inf
-    if check_stability and case.guards.stability != "off":
-        h_lim = stability_limit(model, settings.scheme, settings.theta)
-        if settings.dt > h_lim:
-            msg = (f"integrator.dt = {settings.dt:g} s is above the estimated stability limit "
-                   f"{h_lim:.3g} s of the explicit part of {settings.scheme}")
-            if case.guards.stability == "error":
-                raise CaseError("integrator.dt", f"{settings.dt:g} s", f"must be <= {h_lim:.3g} s (stability limit)")
-            log.warning(msg)
-            warnings.append(msg)
+def _run_fe(case: FECase, progress) -> FEResult:
+    """The FE fingertip: mesh, material (Drucker-checked), the viscous step, the metrics."""
+    model = build_fe_model(case)
     chash = case_hash(case)
+    protocol, no_recovery = fe_protocol(case)
+    warnings = ["no recovery metrics: the load is never released within the step"] if no_recovery else []
 
-    def make_result(traj, status: str):
-        metrics = classify(model, traj, window=case.classify.window_for(case.integrator.duration),
-                           velocity_tolerance=case.classify.velocity_tolerance,
-                           acceleration_tolerance=case.classify.acceleration_tolerance,
-                           slip_tolerance=case.classify.slip_tolerance)
-        summary = {
-            "case": case.name,
-            "engine": "lumped",
-            "status": status,
-            **metrics,
-            **load_ratio(model, traj.t[-1]),
-            "max_penetration": traj.max_penetration,
-            "max_lcp_residual": traj.max_residual,
-            "lemke_calls": traj.lemke_calls,
-            "steps": traj.steps,
-            "dt": settings.dt,
-            "duration": float(traj.t[-1] - traj.t[0]),
-            "scheme": settings.scheme,
-            "lcp_solver": settings.lcp,
-            "stability_limit": h_lim,
-            "final_rotation": traj.extra.get("final_rotation", 0.0),
-            "wall_time": traj.wall_time,
-            "us_per_step": 1e6 * traj.wall_time / max(traj.steps, 1),
-            "warnings": warnings,
-            "case_hash": chash,
-            "fingersim_version": __version__,
-        }
-        from fingersim.post.lumped_metrics import UNITS
-
-        summary["units"] = {k: u for k, u in UNITS.items() if k in summary}
-        return LumpedResult(case, model, traj, summary, chash, __version__, warnings)
+    def result(out, status: str, message: str | None = None) -> FEResult:
+        summary = fe_run_summary(case, out, protocol, no_recovery=no_recovery, status=status, message=message,
+                                 warnings=warnings, case_hash=chash, version=__version__)
+        return FEResult(case, model.mesh, out.history, out.frames, summary, chash, __version__, list(warnings))
 
     try:
-        traj = simulate(model, settings, progress=progress)
+        out = fe_engine.run(model, case.procedure, [0.0] + case.frame_times(), progress=progress)
     except SimulationError as err:
-        if err.partial is not None and len(err.partial.t) >= 2:
-            err.partial = make_result(err.partial, f"failed: {err}")
+        if err.partial is not None:
+            err.partial = result(err.partial, err.partial.status, str(err))
         raise
-    return make_result(traj, "ok")
+    return result(out, "ok")

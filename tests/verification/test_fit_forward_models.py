@@ -10,7 +10,7 @@ the same state with directions 2 and 3 swapped. The library law is compressible
 Anything else (a different recursion, a wrong frame of the constants, a wrong pressure) would
 leave a difference that does not vanish with ``1 - 2 nu``.
 
-* creep: the library's homogeneous creep driver :func:`fingersim.post.material_plots.creep_history`
+* creep: the library's homogeneous creep driver :func:`fingersim.materials.homogeneous.creep_history`
   (Newton on ``(l1, l2)`` with :func:`fingersim.materials.prony_pk2_plane`) under a ramp, hold,
   unload and recovery; the fit's stress-controlled kernel on the same rows;
 * relaxation after a ramp: a stretch-driven driver written here around the same library kernel
@@ -24,7 +24,7 @@ import pytest
 from fingersim.fit import ModelSpec, TestData
 from fingersim.fit.forward import Problem
 from fingersim.materials import Ogden, Prony, prony_pk2_plane
-from fingersim.post.material_plots import creep_history
+from fingersim.materials.homogeneous import creep_history
 
 MPa = 1e6
 MU, ALPHA = np.array([0.45 * MPa, 0.04 * MPa]), np.array([1.8, 5.0])

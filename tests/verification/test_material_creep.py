@@ -24,7 +24,7 @@ from numba import njit
 from scipy.integrate import solve_ivp
 
 from fingersim.materials import Ogden, Prony, load_material, prony_pk2_plane
-from fingersim.post.material_plots import creep_history
+from fingersim.materials.homogeneous import creep_history
 
 MPa = 1e6
 T_END = 17.0

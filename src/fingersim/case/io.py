@@ -43,6 +43,18 @@ def check_case_document(doc: dict[str, Any], path: str) -> None:
                         f"({', '.join(sorted(CASE_KEYS))})")
 
 
+def document_kind(doc: dict[str, Any]) -> str:
+    """What a fingersim TOML document is, read off its top-level keys: ``"sweep"`` (``base`` or
+    ``vary``), ``"material"`` (a ``[hyperelastic]`` table), ``"fit"`` (``[markers]``), else ``"case"``."""
+    if "vary" in doc or "base" in doc:
+        return "sweep"
+    if "hyperelastic" in doc:
+        return "material"
+    if "markers" in doc:
+        return "fit"
+    return "case"
+
+
 def load_case(path: str | Path) -> BaseModel:
     """Read and validate a TOML case file. Raises CaseError (one line) on any bad input."""
     doc = read_toml(path, "case file")
@@ -77,5 +89,5 @@ def case_hash(case: BaseModel) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()
 
 
-__all__ = ["ENGINES", "case_hash", "check_case_document", "load_case", "parse_case",
+__all__ = ["ENGINES", "case_hash", "check_case_document", "document_kind", "load_case", "parse_case",
            "resolve_case_path", "shipped_case_names", "shipped_case_path"]

@@ -54,6 +54,8 @@ UNITS = {
     "peak_CPRESS": "Pa", "t_peak_CPRESS": "s", "max_contact_force": "N", "max_contact_half_width": "m",
     "max_abs_plate_U2": "m", "max_plate_RF2": "N", "increments": "-", "newton_iterations": "-",
     "max_newton_iterations": "-", "cutbacks": "-", "wall_time": "s", "frames": "-", "duration": "s",
+    "assembly_time": "s", "factor_time": "s", "assembly_share": "-", "factorization_share": "-",
+    "factorizations": "-", "n_dof": "-",
     # study rows
     "skin_thickness": "m", "recovery_time_unload_start": "s", "recovery_time_release": "s",
 }
@@ -296,6 +298,29 @@ def fe_summary(history, frames: Iterable = (), protocol: Protocol = SEED001, *,
     s["wall_time"] = None if wall_time is None else float(wall_time)
     s["units"] = units_table(s)
     return s
+
+
+def run_summary(case, output, protocol: Protocol, *, no_recovery: bool = False, status: str = "ok",
+                message: str | None = None, warnings: Sequence[str] = (), case_hash: str = "",
+                version: str = "") -> dict:
+    """The summary of an FE run: :func:`fe_summary` of its output (an
+    :class:`~fingersim.engine.fe.output.FEOutput`), its status, cost and provenance. A load that
+    is never released (``no_recovery``) has no recovery times or residual strain to report."""
+    stats = output.statistics()
+    summary = fe_summary(output.history, output.frames, protocol, wall_time=stats["wall_time"])
+    summary.update({"status": status, "message": message, "case": case.name,
+                    **{k: v for k, v in stats.items() if k != "wall_time"}})
+    if no_recovery:
+        for m in summary.get("sensors", {}).values():
+            for k in ("recovery", "residual_LE22", "t_residual"):
+                m.pop(k, None)
+    wt = stats["wall_time"] or 0.0
+    if wt > 0:
+        summary["assembly_share"] = stats["assembly_time"] / wt
+        summary["factorization_share"] = stats["factor_time"] / wt
+    summary.update({"warnings": list(warnings), "case_hash": case_hash, "fingersim_version": version})
+    summary["units"] = units_table(summary)
+    return summary
 
 
 def units_table(summary: Mapping) -> dict[str, str]:

@@ -23,7 +23,8 @@ from typing import Iterable, Mapping, Sequence
 import numpy as np
 
 from fingersim.post.fe_metrics import READINGS, SEED001, Protocol, recoveries
-from fingersim.post.figures import pyplot as _plt, save_png as _save  # noqa: E402
+from fingersim.post.figures import pyplot as _plt, save_png as _save
+from fingersim.results.fe import I12, LE_COMPONENTS, S_COMPONENTS, frames_at
 
 mm = 1e3  # [mm/m]
 READING_COLOUR = {"unload_start": "tab:orange", "release": "tab:green"}
@@ -35,11 +36,23 @@ _SPLIT = {
 }
 # boundary of an element through its mid-side nodes (for drawing the curved edges)
 _OUTLINE = {"CPE8": [0, 4, 1, 5, 2, 6, 3, 7, 0], "CPE6": [0, 3, 1, 4, 2, 5, 0]}
+FIGURES = ("U2_sensors.png", "LE22_sensors.png", "plate.png", "LE22_contours.png")
 
 
-
-
-
+def figures(result, out: Path) -> list[Path]:
+    """The figures of an FE run (:class:`~fingersim.results.fe.FEResult`) into ``out``: U2 and LE22
+    at the sensors, the plate, LE22 contours at the protocol's instants (its own load table's)."""
+    summary = result.full_summary()
+    protocol = Protocol.from_dict(summary["protocol"]) if summary.get("protocol") else SEED001
+    h, name = result.history, result.case_name
+    paths = [plot_sensor_U2(h, out / FIGURES[0], protocol=protocol, title=name),
+             plot_sensor_LE22(h, out / FIGURES[1], protocol=protocol, title=name),
+             plot_plate(h, out / FIGURES[2], protocol=protocol, title=name)]
+    if result.frames:
+        times = (protocol.t_load_end, protocol.t_unload_start, protocol.t_release,
+                 protocol.t_release + protocol.residual_delay)
+        paths.append(plot_contours(result.mesh, result.frames, out / FIGURES[3], times=times, title=name))
+    return paths
 
 def sub_triangles(mesh) -> np.ndarray:
     """(n_elem * k, 3) node indices of the linear sub-triangles (k = 6 for CPE8, 4 for CPE6)."""
@@ -182,8 +195,6 @@ def plot_plate(history, path: Path, protocol: Protocol = SEED001, title: str | N
 def nodal_field(frame, name: str) -> np.ndarray:
     """A named nodal scalar of a frame: LE11, LE22, LE12 (engineering, as Abaqus), LE33, S11...,
     CPRESS, COPEN, U1, U2."""
-    from fingersim.results.fe import I12, LE_COMPONENTS, S_COMPONENTS
-
     if name in LE_COMPONENTS:
         i = LE_COMPONENTS.index(name)
         return frame.LE[:, i] * (2.0 if i == I12 else 1.0)
@@ -207,12 +218,10 @@ def plot_contours(mesh, frames: Sequence, path: Path, times: Iterable[float] | N
     (default: all frames, at most 4 evenly picked), one panel each, one colour bar ``FIELD [unit]``
     (symmetric about 0, blue = compression for strains), axes in mm. ``edges``: draw the element
     edges (default: for meshes of at most 3000 elements)."""
-    import matplotlib.tri as mtri
-    from matplotlib.collections import LineCollection
-
-    from fingersim.results.fe import frames_at
-
     plt = _plt()
+    import matplotlib.tri as mtri  # lazy: matplotlib (0.46 s at start-up, measured) after pyplot()
+    from matplotlib.collections import LineCollection  # lazy: as above
+
     frames = list(frames)
     if not frames:
         raise ValueError("plot_contours: no frames")
@@ -280,7 +289,7 @@ def study_figure(rows: Sequence[Mapping], path: Path, title: str | None = None) 
     as reference lines and written under the figure.
     """
     plt = _plt()
-    from matplotlib.transforms import blended_transform_factory
+    from matplotlib.transforms import blended_transform_factory  # lazy: matplotlib, as in plot_contours
 
     rows = list(rows)
     if not rows:

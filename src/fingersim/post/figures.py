@@ -8,10 +8,12 @@ from fingersim.results.io import atomic_path
 
 def pyplot():
     """matplotlib.pyplot on the Agg backend (imported on first use: matplotlib is slow to load)."""
+    # lazy: `import matplotlib.pyplot` costs 0.46 s (measured, 2-core machine); a run that writes
+    # no figure (a sweep's runs, `fingersim run --no-figures`) never pays it
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # lazy: as above
 
     return plt
 

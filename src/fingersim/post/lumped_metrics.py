@@ -20,7 +20,7 @@ import numpy as np
 
 from fingersim.engine.lumped.kernel import SLIP
 from fingersim.engine.lumped.simulate import Trajectory
-from fingersim.model.lumped import LumpedModel
+from fingersim.model.lumped import LumpedModel, amplitude
 
 REGIMES = ("no_slip", "stick_slip_then_stop", "steady_sliding", "accelerating")
 
@@ -100,3 +100,46 @@ UNITS = {
     "stability_limit": "s", "us_per_step": "us", "lemke_calls": "-", "duration": "s",
     "final_rotation": "rad",
 }
+
+
+def run_summary(case, model: LumpedModel, traj: Trajectory, *, status: str = "ok", message: str | None = None,
+                stability_limit: float = float("inf"), warnings: list[str] = (), case_hash: str = "",
+                version: str = "") -> dict:
+    """The summary of a lumped run (SI, with a ``units`` table).
+
+    ``status`` ok (the run reached its end: the regime is read off it), stopped (a guard ended it:
+    no regime, the last good step's numbers) or failed (a numerical failure: likewise), with the
+    diagnosis in ``message``. ``stability_limit`` [s]: the estimated limit of the explicit part
+    (infinite, written as null with ``unconditionally_stable = true``, for an A-stable scheme)."""
+    i, s = case.integrator, case.solver
+    metrics = {"regime": None}
+    if status == "ok":
+        c = case.classify
+        metrics = classify(model, traj, window=c.window_for(i.duration), velocity_tolerance=c.velocity_tolerance,
+                           acceleration_tolerance=c.acceleration_tolerance, slip_tolerance=c.slip_tolerance)
+    summary = {
+        "case": case.name,
+        "engine": "lumped",
+        "status": status,
+        "message": message,
+        **metrics,
+        **load_ratio(model, traj.t[-1]),
+        "max_penetration": traj.max_penetration,
+        "max_lcp_residual": traj.max_residual,
+        "lemke_calls": traj.lemke_calls,
+        "steps": traj.steps,
+        "dt": i.dt,
+        "duration": float(traj.t[-1] - traj.t[0]),
+        "scheme": i.scheme,
+        "lcp_solver": s.lcp,
+        "stability_limit": stability_limit if np.isfinite(stability_limit) else None,
+        "unconditionally_stable": not np.isfinite(stability_limit),
+        "final_rotation": traj.extra.get("final_rotation", 0.0),
+        "wall_time": traj.wall_time,
+        "us_per_step": 1e6 * traj.wall_time / max(traj.steps, 1),
+        "warnings": list(warnings),
+        "case_hash": case_hash,
+        "fingersim_version": version,
+    }
+    summary["units"] = {k: u for k, u in UNITS.items() if k in summary}
+    return summary

@@ -7,6 +7,14 @@ import numpy as np
 
 from fingersim.post.figures import pyplot as _plt, save_png as _save
 
+FIGURES = ("positions.png", "contacts.png")
+
+
+def figures(result, out: Path) -> list[Path]:
+    """The figures of a lumped run (:class:`~fingersim.results.lumped.LumpedResult`) into ``out``."""
+    return [plot_positions(result, Path(out) / FIGURES[0]), plot_contacts(result, Path(out) / FIGURES[1])]
+
+
 REGIME_COLORS = {
     "no_slip": "#4c72b0",
     "stick_slip_then_stop": "#55a868",
@@ -27,7 +35,8 @@ def plot_positions(result, path: Path, ax=None) -> Path:
     s = result.summary
     ax.set_xlabel("time [s]")
     ax.set_ylabel("x position [mm]")
-    ax.set_title(f"{result.case.name}: {s['regime']}  (r = F_T/(mu F_N) = {s['r']:.3g})", fontsize=10)
+    what = s["regime"] if s.get("regime") else s.get("status", "")
+    ax.set_title(f"{result.case.name}: {what}  (r = F_T/(mu F_N) = {s['r']:.3g})", fontsize=10)
     ax.legend(ncol=5, fontsize=8, loc="upper left")
     ax.grid(alpha=0.3)
     return _save(fig, path)

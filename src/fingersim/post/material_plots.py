@@ -33,11 +33,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from numba import njit
 
-from fingersim.materials import Ogden, Prony, load_material_info, prony_pk2_plane, uniaxial_nominal_stress
+from fingersim.materials import Ogden, Prony, load_material_info, uniaxial_nominal_stress
+from fingersim.materials.homogeneous import creep_history
 from fingersim.post.fe_metrics import SEED001, Protocol, recoveries, residual_LE22, value_at
-from fingersim.post.figures import pyplot as _plt, save_png as _save  # noqa: E402
+from fingersim.post.figures import pyplot as _plt, save_png as _save
 
 MPa = 1e6
 SEED_TIMES = (0.0, 1.0, 6.0, 7.0, 17.0)  # [s] the seed's load breakpoints
@@ -114,60 +114,6 @@ def uniaxial_curves(law, stretch: np.ndarray | None = None) -> dict[str, np.ndar
 # creep and recovery
 # ---------------------------------------------------------------------------------------------
 
-@njit(cache=True)
-def creep_history(props, terms, t, p11, l1_out, l2_out):
-    """Homogeneous plane-strain creep: Newton on (l1, l2) with the Prony kernel at every step.
-
-    props: Prony.props (instantaneous Ogden constants); terms: Prony.terms (n, 3)
-    t:     (m,) [s] increasing times, t[0] = 0 (undeformed, no history)
-    p11:   (m,) [Pa] nominal stress P11 at those times (S22 = 0 throughout)
-    l1_out, l2_out: (m,) out, the stretches [-]
-    Returns the largest Newton iteration count, or -1 if a step did not converge.
-    """
-    n = terms.shape[0]
-    old = np.zeros((2 * n + 2, 4))
-    new = np.zeros((2 * n + 2, 4))
-    s = np.empty(4)
-    d = np.empty((4, 4))
-    F = np.eye(3)
-    l1 = 1.0
-    l2 = 1.0
-    l1_out[0] = 1.0
-    l2_out[0] = 1.0
-    scale = 0.0
-    for k in range(len(p11)):
-        scale = max(scale, abs(p11[k]))
-    tol = 1e-10 * max(scale, 1.0)
-    worst = 0
-    for k in range(1, len(t)):
-        dt = t[k] - t[k - 1]
-        it = 0
-        while True:
-            F[0, 0] = l1
-            F[1, 1] = l2
-            if prony_pk2_plane(F, dt, props, terms, old, s, d, new) != 0:
-                return -1
-            r1 = l1 * s[0] - p11[k]
-            r2 = s[1]
-            if abs(r1) < tol and abs(r2) < tol:
-                break
-            j11 = s[0] + l1 * d[0, 0] * l1
-            j12 = l1 * d[0, 1] * l2
-            j21 = d[1, 0] * l1
-            j22 = d[1, 1] * l2
-            det = j11 * j22 - j12 * j21
-            l1 -= (j22 * r1 - j12 * r2) / det
-            l2 -= (-j21 * r1 + j11 * r2) / det
-            it += 1
-            if it > 40:
-                return -1
-        worst = max(worst, it)
-        old[:, :] = new
-        l1_out[k] = l1
-        l2_out[k] = l2
-    return worst
-
-
 @dataclass(frozen=True)
 class Creep:
     """A homogeneous creep-recovery run: times [s], nominal stress [Pa], log strains [-]."""
@@ -242,7 +188,7 @@ def plot_uniaxial(curves: dict, path: Path, title: str = "") -> Path:
     ax.plot(lam, curves["long_term"] / MPa, lw=1.6, ls="--", label="long-term (relaxed)")
     ax.axhline(0.0, color="0.5", lw=0.6)
     ax.axvline(1.0, color="0.5", lw=0.6)
-    from matplotlib.transforms import blended_transform_factory
+    from matplotlib.transforms import blended_transform_factory  # lazy: matplotlib, after pyplot()
 
     tr = blended_transform_factory(ax.transData, ax.transAxes)  # x data, y axes
     ax.text(0.97, 0.92, "compression (l < 1)", transform=tr, ha="right", fontsize=8, color="0.35")

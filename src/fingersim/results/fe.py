@@ -89,6 +89,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable, Sequence
 
+import h5py
+import meshio
 import numpy as np
 
 from fingersim.engine.fe.output import (
@@ -103,13 +105,13 @@ from fingersim.engine.fe.output import (
     FEFrame,
     FEHistory,
 )
-from fingersim.results.io import atomic_path, write_json, write_text
+from fingersim.model.fe.io import KIND_MESHIO
+from fingersim.results.io import atomic_path, write_case, write_json, write_text
 
 log = logging.getLogger(__name__)
 
 CONTROL_LABEL = "0 force/1 displacement/2 released"  # no comma: a plain split(",") reads the header
 UNITS_TEXT = "SI: m, s, kg, N, Pa"
-FIGURES = ("U2_sensors.png", "LE22_sensors.png", "plate.png", "LE22_contours.png")
 HISTORY_UNITS = {
     "time": "s", "plate_U2": "m", "plate_RF2": "N", "plate_control": "-", "contact_force": "N",
     "contact_half_width": "m", "newton_iterations": "-", "cutbacks": "-", "frame_time": "s",
@@ -190,10 +192,6 @@ def frame_cell_data(mesh) -> dict[str, list[np.ndarray]]:
 
 def write_vtu(mesh, frame: FEFrame, path: str | Path) -> Path:
     """One frame as a VTU (module docstring), atomically."""
-    import meshio
-
-    from fingersim.model.fe.io import KIND_MESHIO
-
     path = Path(path)
     m = meshio.Mesh(
         points=np.column_stack([mesh.nodes, np.zeros(mesh.n_node)]),
@@ -280,50 +278,28 @@ class FEResult:
             fr.check(surface)
 
     def full_summary(self) -> dict:
-        """The summary with its provenance and a units table (added where missing)."""
-        from fingersim.post.fe_metrics import units_table
-
+        """The summary with its provenance (added where missing)."""
         s = dict(self.summary)
         s.setdefault("case", self.case_name)
         s.setdefault("engine", "fe")
         s.setdefault("case_hash", self.case_hash)
         s.setdefault("fingersim_version", self.version)
         s.setdefault("warnings", list(self.warnings))
-        s["units"] = {**units_table(s), **s.get("units", {})}
+        s.setdefault("units", {})
         return s
 
     # ---- writing -----------------------------------------------------------------------
-    def write(self, out: str | Path, figures: bool = True) -> list[Path]:
-        """Write history.h5, history.csv, fields/*.vtu, fields.pvd, summary.json (and figures)."""
+    def write(self, out: str | Path) -> list[Path]:
+        """Write history.h5, history.csv, fields/*.vtu, fields.pvd, summary.json and case.toml
+        into the directory ``out`` (figures: :func:`fingersim.post.fe_plots.figures`)."""
         self.check()  # before any file: a bad value leaves the directory as it was
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
         paths = [self.write_h5(out / "history.h5"), self.write_csv(out / "history.csv")]
         paths += self.write_fields(out)
-        summary = self.full_summary()
-        write_json(out / "summary.json", summary)
+        write_json(out / "summary.json", self.full_summary())
         paths.append(out / "summary.json")
-        if figures:
-            paths += self.write_figures(out, summary)
-        return paths
-
-    def write_figures(self, out: Path, summary: dict | None = None) -> list[Path]:
-        from fingersim.post import fe_plots
-        from fingersim.post.fe_metrics import Protocol
-
-        summary = self.full_summary() if summary is None else summary
-        protocol = Protocol.from_dict(summary.get("protocol")) if summary.get("protocol") else Protocol()
-        h = self.history
-        paths = [
-            fe_plots.plot_sensor_U2(h, out / FIGURES[0], protocol=protocol, title=self.case_name),
-            fe_plots.plot_sensor_LE22(h, out / FIGURES[1], protocol=protocol, title=self.case_name),
-            fe_plots.plot_plate(h, out / FIGURES[2], protocol=protocol, title=self.case_name),
-        ]
-        if self.frames:
-            times = (protocol.t_load_end, protocol.t_unload_start, protocol.t_release,
-                     protocol.t_release + protocol.residual_delay)
-            paths.append(fe_plots.plot_contours(self.mesh, self.frames, out / FIGURES[3], times=times,
-                                                title=self.case_name))
+        paths += write_case(out / "case.toml", self.case, self.case_hash, self.version)
         return paths
 
     def write_csv(self, path: Path) -> Path:
@@ -340,8 +316,6 @@ class FEResult:
         return path
 
     def write_h5(self, path: Path) -> Path:
-        import h5py
-
         h, mesh = self.history, self.mesh
         with atomic_path(path) as tmp:
             with h5py.File(tmp, "w") as f:
@@ -405,8 +379,6 @@ class FEResult:
 
 def read_history(path: str | Path) -> tuple[FEHistory, dict]:
     """history.h5 -> (FEHistory, file attributes)."""
-    import h5py
-
     with h5py.File(path, "r") as f:
         attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
         sensors = {name: {k: f["sensors"][name][k][()] for k in SENSOR_QUANTITIES} for name in f["sensors"]}

@@ -15,9 +15,10 @@ import io
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import h5py
 import numpy as np
 
-from fingersim.results.io import atomic_path, write_json, write_text
+from fingersim.results.io import atomic_path, write_case, write_json, write_text
 
 
 @dataclass
@@ -58,18 +59,15 @@ class LumpedResult:
         return cols
 
     # ---- writing -----------------------------------------------------------------------
-    def write(self, out: str | Path, figures: bool = True) -> list[Path]:
-        """Write history.h5, history.csv, summary.json (and figures) into ``out``."""
+    def write(self, out: str | Path) -> list[Path]:
+        """Write history.h5, history.csv, summary.json and case.toml into the directory ``out``
+        (figures: :func:`fingersim.post.lumped_plots.figures`)."""
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
         paths = [self.write_h5(out / "history.h5"), self.write_csv(out / "history.csv")]
         write_json(out / "summary.json", self.summary)
         paths.append(out / "summary.json")
-        if figures:
-            from fingersim.post.lumped_plots import plot_contacts, plot_positions
-
-            paths.append(plot_positions(self, out / "positions.png"))
-            paths.append(plot_contacts(self, out / "contacts.png"))
+        paths += write_case(out / "case.toml", self.case, self.case_hash, self.version)
         return paths
 
     def write_csv(self, path: Path) -> Path:
@@ -86,7 +84,6 @@ class LumpedResult:
         return path
 
     def write_h5(self, path: Path) -> Path:
-        import h5py
 
         m, tr = self.model, self.trajectory
         X = self.positions()

@@ -19,7 +19,7 @@ from typing import Callable
 
 import numpy as np
 
-from fingersim.api import run, shipped_case
+from fingersim.api import run, shipped_case, write
 from fingersim.errors import SimulationError
 from fingersim.post.lumped_plots import plot_map, plot_overview
 from fingersim.results.io import write_json, write_text
@@ -62,17 +62,19 @@ def _run_demo(out: Path, progress, map_points: int, seed001: bool, seed001_quick
         case = shipped_case(name)
         try:
             res = run(case)
-        except SimulationError as err:
+        except SimulationError as err:  # a run that did not reach its end is reported as such
+            if err.partial is None:
+                raise
             res = err.partial
-        res.write(out / name)
+        write(res, out / name)
         results[name] = res
         s = res.summary
-        rows.append({"case": name, "seed_claim": claim, "regime": s["regime"], "r": s["r"],
+        rows.append({"case": name, "seed_claim": claim, "regime": s["regime"] or s["status"], "r": s["r"],
                      "F_T [N]": s["F_T"], "F_N [N]": s["F_N"],
-                     "final_velocity [m/s]": s["final_velocity"],
-                     "final_acceleration [m/s^2]": s["final_acceleration"],
+                     "final_velocity [m/s]": s.get("final_velocity"),
+                     "final_acceleration [m/s^2]": s.get("final_acceleration"),
                      "theory_acceleration [m/s^2]": s["sliding_acceleration_theory"],
-                     "slip_distance [m]": s["slip_distance"], "stick_slip_episodes": s["stick_slip_episodes"]})
+                     "slip_distance [m]": s.get("slip_distance"), "stick_slip_episodes": s.get("stick_slip_episodes")})
     if progress:
         progress(len(SEED000), total, "regime map")
     base = shipped_case("seed000_340gf")
@@ -88,7 +90,7 @@ def _run_demo(out: Path, progress, map_points: int, seed001: bool, seed001_quick
     for r in rows:
         spring = "spring" in r["case"]  # r = F_T/(mu F_N) needs a given F_T; a spring's depends on the motion
         ratio = "   n/a" if spring else f"{r['r']:6.3f}"
-        acc = r["final_acceleration [m/s^2]"]
+        acc = r["final_acceleration [m/s^2]"] or 0.0
         lines.append(f"{r['case']:30s} {r['seed_claim']:40s} {r['regime']:22s} {ratio} "
                      f"{acc + 0.0 if abs(acc) >= 5e-4 else 0.0:10.3f}")
     text = "\n".join(lines) + "\n"

@@ -147,7 +147,7 @@ def execute(spec: RunSpec, root: str, figures: bool = False) -> dict:
         return _finish(record, t0)
     res = None
     try:
-        from fingersim.api import run
+        from fingersim.api import run, write_files
 
         res = run(spec.case, check_stability=spec.check_stability)
         record.update(status="ok", failure="none", metrics=metric_columns(res.summary))
@@ -167,7 +167,7 @@ def execute(spec: RunSpec, root: str, figures: bool = False) -> dict:
     try:
         tmp.mkdir(parents=True)
         if res is not None:
-            res.write(tmp, figures=figures)
+            write_files(res, tmp, figures=figures)
         t2 = time.perf_counter()
         record["results_write_time"] = t2 - t1  # what `fingersim run` writes too
         from fingersim.case.toml import dumps

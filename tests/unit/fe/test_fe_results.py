@@ -23,7 +23,9 @@ from fingersim.errors import SimulationError
 from fingersim.model.fe.geometry import element_areas, fingertip_mesh
 from fingersim.post import fe_plots
 from fingersim.post.fe_metrics import fe_summary, study_row
-from fingersim.results.fe import FIGURES, FEResult, pvd_text, read_history, read_pvd, tensor9
+from fingersim.api import write, write_files
+from fingersim.post.fe_plots import FIGURES
+from fingersim.results.fe import FEResult, pvd_text, read_history, read_pvd, tensor9
 
 mm = 1e-3
 FRAME_TIMES = (0.0, 1.0, 6.0, 7.0, 17.0)
@@ -92,7 +94,7 @@ def written(mesh, tmp_path_factory):
     (out / "fields").mkdir()
     (out / "fields" / "frame_0099.vtu").write_text("stale")  # from an earlier, longer run
     (out / "fields" / "notes.txt").write_text("mine")  # not a frame file: left alone
-    paths = res.write(out, figures=True)
+    paths = write_files(res, out, figures=True)
     return res, out, paths
 
 
@@ -298,12 +300,12 @@ def test_nan_set_after_construction_is_refused_before_anything_is_written(mesh, 
     res.frames[2].S[5, 1] = np.nan  # arrays are mutable: write() checks again
     out = tmp_path / "out"
     with pytest.raises(SimulationError, match="frame S at t = 6 s"):
-        res.write(out, figures=False)
+        write(res, out, figures=False)
     assert not out.exists()  # nothing written, not even the directory
     res.frames[2].S[5, 1] = 0.0
     res.history.sensors["surface"]["LE22"][7] = np.nan
     with pytest.raises(SimulationError, match="history sensor surface LE22.*row 7"):
-        res.write(out, figures=False)
+        write(res, out, figures=False)
     assert not out.exists()
 
 

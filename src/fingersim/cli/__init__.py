@@ -1,6 +1,9 @@
 """The ``fingersim`` command: a thin layer over :mod:`fingersim.api`. It owns the terminal.
 
-Exit codes: 0 success, 1 numerical failure (the last good state is written), 2 bad input.
+Exit codes: 0 done, 1 the run did not reach its end (a numerical failure, or a guard stopped it;
+the run up to its last good step is written), 2 bad input (one line, nothing written), 130
+interrupted. Each command imports what it runs inside it (``# lazy:``), so that ``--help``,
+``cases`` and ``show`` answer at once.
 """
 from __future__ import annotations
 
@@ -15,39 +18,41 @@ from rich.markup import escape
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
+from fingersim._version import __version__
+from fingersim.case import case_hash, resolved_lines, to_document
+from fingersim.case.io import document_kind, load_case, resolve_case_path, shipped_case_names
+from fingersim.case.toml import dumps, read_toml
+from fingersim.cli.common import err_console, fail_input as _fail_input, out_console, progress_bar as _progress
+from fingersim.cli.common import say, say_error
+from fingersim.cli.fit import fit_app
 from fingersim.errors import CaseError, SimulationError
+from fingersim.results.io import check_output_dir
 
-app = typer.Typer(add_completion=False, no_args_is_help=True,
+app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
                   help="fingersim: fingertip contact simulation (lumped non-smooth finger, FE fingertip).")
-out_console = Console()
-err_console = Console(stderr=True)
+
+LAZY_API = "the engines and their results (numba, scipy, h5py, meshio): `import fingersim.api` 1.6-1.8 s"
 
 
-def _fail_input(err: CaseError) -> None:
-    # the message is text, not markup: units in brackets ("[s]") must survive
-    err_console.print(f"[bold red]error:[/] {escape(str(err))}", highlight=False, soft_wrap=True)
-    raise typer.Exit(2)
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"fingersim {__version__}")
+        raise typer.Exit()
 
 
-def _progress() -> Progress:
-    return Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.percentage:>5.1f}%"),
-                    TimeElapsedColumn(), TimeRemainingColumn(), console=err_console, transient=True,
-                    disable=not err_console.is_terminal)
+@app.callback()
+def _main(version: bool = typer.Option(False, "--version", is_eager=True, callback=_version,
+                                       help="print the version and exit")) -> None:
+    """fingersim: fingertip contact simulation (lumped non-smooth finger, FE fingertip)."""
 
 
 def _load(case: str):
-    from fingersim.api import load_case
-    from fingersim.case import LumpedCase
+    """A validated case, checked as far as it can be without running it (api.check)."""
+    # lazy: LAZY_API (measured on the 2-core machine); `show` and `cases` need none of it
+    from fingersim.api import check
 
-    c = load_case(case)
-    if isinstance(c, LumpedCase):
-        from fingersim.model.lumped import build_lumped_model
-
-        build_lumped_model(c)  # node references are checked here
-    else:
-        from fingersim.model.fe.build import check_case
-
-        check_case(c)  # the material exists and is Drucker-stable, the geometry can be meshed
+    c = load_case(resolve_case_path(case))
+    check(c)
     return c
 
 
@@ -57,7 +62,7 @@ def _summary_table(summary: dict) -> Table:
     t.add_column("quantity")
     t.add_column("value", justify="right")
     t.add_column("unit")
-    keys = ("regime", "status", "r", "F_T", "F_N", "final_velocity", "final_acceleration",
+    keys = ("status", "regime", "r", "F_T", "F_N", "final_velocity", "final_acceleration",
             "sliding_acceleration_theory", "slip_distance", "stick_slip_episodes", "max_penetration",
             "max_lcp_residual", "steps", "peak_CPRESS", "increments", "newton_iterations", "n_dof",
             "wall_time", "us_per_step")
@@ -79,16 +84,18 @@ def _summary_table(summary: dict) -> Table:
 @app.command()
 def run(case: str = typer.Argument(..., help="case file (.toml) or the name of a shipped case"),
         out: Optional[Path] = typer.Option(None, "--out", "-o", help="output directory [default: results/<case name>]"),
+        overwrite: bool = typer.Option(False, "--overwrite", help="replace what --out holds (an earlier run is "
+                                       "replaced anyway)"),
         figures: bool = typer.Option(True, help="write the PNG figures"),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="no summary table")) -> None:
-    """Run a case and write history.h5, history.csv, summary.json and figures."""
-    from fingersim.api import run as api_run
+    """Run a case and write its directory: history.h5, history.csv, summary.json, case.toml, figures."""
+    from fingersim.api import run as api_run, write  # lazy: LAZY_API (measured)
 
     try:
         c = _load(case)
+        out = check_output_dir(out or Path("results") / c.name, overwrite)
     except CaseError as err:
         _fail_input(err)
-    out = out or Path("results") / c.name
     with _progress() as prog:
         task = prog.add_task(c.name, total=1.0)
         try:
@@ -97,38 +104,61 @@ def run(case: str = typer.Argument(..., help="case file (.toml) or the name of a
             _fail_input(err)
         except SimulationError as err:
             prog.stop()
-            err_console.print(f"[bold red]numerical failure:[/] {escape(str(err))}", highlight=False, soft_wrap=True)
-            if err.partial is not None and hasattr(err.partial, "write"):
-                err.partial.write(out, figures=figures)
-                err_console.print(f"the run up to its last good step is in {out}/")
+            stopped = err.partial is not None and err.partial.summary.get("status") == "stopped"
+            say_error("stopped" if stopped else "numerical failure", err)
+            if err.partial is not None:
+                write(err.partial, out, figures=figures, overwrite=overwrite)
+                err_console.print(f"the run up to its last good step is in {out}/", highlight=False)
             raise typer.Exit(1)
     for w in res.warnings:
-        err_console.print(f"[yellow]warning:[/] {w}", highlight=False, soft_wrap=True)
-    res.write(out, figures=figures)
+        say_error("warning", w, "yellow")
+    write(res, out, figures=figures, overwrite=overwrite)
     if not quiet:
         out_console.print(_summary_table(res.summary))
-    out_console.print(f"wrote {out}/")
+    say(f"wrote {out}/")
 
 
 @app.command()
-def validate(case: str = typer.Argument(..., help="case file (.toml) or shipped case name")) -> None:
-    """Check a case file without running it (exit 0 if valid, 2 otherwise)."""
+def validate(path: str = typer.Argument(..., help="a case, sweep, material or fit file (.toml), or a shipped "
+                                        "case's name")) -> None:
+    """Check a file without running anything: its kind is read off its keys (exit 0 if valid, 2 otherwise)."""
+    # lazy: LAZY_API and the sweep machinery (measured: 1.6-2.2 s); `--help` needs none of it
+    from fingersim.materials import load_material_info
+    from fingersim.sweep import load_sweep
+    from fingersim.fit.lumped import read_fit_file
+
     try:
-        c = _load(case)
+        p = resolve_case_path(path)
+        kind = document_kind(read_toml(p, "case file"))
+        if kind == "sweep":
+            plan = load_sweep(p)
+            say(f"ok: sweep {plan.name} ({len(plan.points)} runs of {plan.base_name})")
+        elif kind == "material":
+            info, _ = load_material_info(p)
+            say(f"ok: material {info.name} ({info.model}, grade {info.grade})")
+        elif kind == "fit":
+            ff = read_fit_file(p)
+            say(f"ok: fit file ({len(ff.markers)} markers)")
+        else:
+            c = _load(str(p))
+            say(f"ok: {c.name} (engine {c.engine})")
     except CaseError as err:
         _fail_input(err)
-    out_console.print(f"ok: {c.name} (engine {c.engine})")
 
 
 @app.command()
-def show(case: str = typer.Argument(..., help="case file (.toml) or shipped case name")) -> None:
+def show(case: str = typer.Argument(..., help="case file (.toml) or shipped case name"),
+         toml: bool = typer.Option(False, "--toml", help="print the resolved case as a runnable case file")) -> None:
     """Print the resolved case: every value in SI with its unit, defaults included."""
-    from fingersim.case import case_hash, resolved_lines
-
     try:
-        c = _load(case)
+        c = load_case(resolve_case_path(case))
     except CaseError as err:
         _fail_input(err)
+    if toml:
+        header = (f"{c.name}: the resolved case (fingersim {__version__}, case hash {case_hash(c)[:16]}).\n"
+                  "Every value in SI with its unit, defaults included: edit it and run it with `fingersim run`.")
+        sys.stdout.write(dumps(to_document(c), header=header))
+        return
     t = Table(show_header=True, header_style="bold", title=f"{c.name}  (hash {case_hash(c)[:12]})")
     t.add_column("key")
     t.add_column("value")
@@ -140,13 +170,11 @@ def show(case: str = typer.Argument(..., help="case file (.toml) or shipped case
 @app.command()
 def cases() -> None:
     """List the shipped cases, one line each."""
-    from fingersim.api import load_case, shipped_cases
-
     t = Table(show_header=True, header_style="bold")
     t.add_column("case")
     t.add_column("description")
-    for name in shipped_cases():
-        t.add_row(name, load_case(name).description)
+    for name in shipped_case_names():
+        t.add_row(name, load_case(resolve_case_path(name)).description)
     out_console.print(t)
 
 
@@ -468,9 +496,6 @@ def demo(out: Path = typer.Option(Path("results"), "--out", "-o")) -> None:
         typer.echo(line)
 
 
-# fit sub-commands (issue 5); registered before main() so that `python -m fingersim.cli fit` sees them
-from fingersim.fit.cli import fit_app  # noqa: E402
-
 app.add_typer(fit_app, name="fit")
 
 
@@ -479,5 +504,3 @@ def main() -> None:  # pragma: no cover
     app()
 
 
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

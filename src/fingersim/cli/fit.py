@@ -1,7 +1,6 @@
 """``fingersim fit material`` and ``fingersim fit lumped``: thin wrappers over :mod:`fingersim.fit`.
 
-This module owns the terminal for the fits; it imports nothing heavy at import time, so that
-``fingersim --help`` stays fast. Exit codes: 0 done, 1 numerical failure, 2 bad input (one line
+It imports the fits inside its commands, so that ``fingersim --help`` stays fast. Exit codes: 0 done, 1 numerical failure, 2 bad input (one line
 naming the field, its value and what is allowed).
 """
 from __future__ import annotations
@@ -10,34 +9,15 @@ from pathlib import Path
 from typing import List, Optional
 
 import typer
-from rich.console import Console
-from rich.markup import escape
 from rich.table import Table
 
+from fingersim.cli.common import err_console as _err, fail_input as _fail_input, fail_numerics as _fail_numerics
+from fingersim.cli.common import out_console as _out, progress_bar as _progress, say_error
 from fingersim.errors import CaseError, SimulationError
 
-fit_app = typer.Typer(no_args_is_help=True, add_completion=False,
+fit_app = typer.Typer(no_args_is_help=True, add_completion=False, rich_markup_mode=None,
                       help="Fit material laws (Ogden + Prony) and the lumped finger to measured data.")
-_out = Console()
-_err = Console(stderr=True)
 MPa = 1e6
-
-
-def _fail_input(err: CaseError) -> None:
-    _err.print(f"[bold red]error:[/] {escape(str(err))}", highlight=False, soft_wrap=True)
-    raise typer.Exit(2)
-
-
-def _fail_numerics(err: Exception) -> None:
-    _err.print(f"[bold red]numerical failure:[/] {escape(str(err))}", highlight=False, soft_wrap=True)
-    raise typer.Exit(1)
-
-
-def _progress():
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
-    return Progress(TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(), console=_err,
-                    transient=True, disable=not _err.is_terminal)
 
 
 def _pair(text: str, field: str) -> tuple[float, float]:
@@ -73,6 +53,8 @@ def material(
         figures: bool = typer.Option(True, help="write the data-vs-model figure"),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="no tables")) -> None:
     """Fit Ogden (+ Prony) parameters to homogeneous tests; write a library material file."""
+    # lazy: the material fit (numba kernels, scipy.optimize, matplotlib for its figure: `import
+    # fingersim.fit.material` 1.8-2.2 s, measured on the 2-core machine); `fingersim --help` needs none
     from fingersim.fit.forward import parse_model
     from fingersim.fit.material import FitSettings, fit_material
 
@@ -111,7 +93,7 @@ def material(
         m0, se = fit.mu0()
         t.add_row("mu0 = sum mu_i", f"{m0 / MPa:.6g}", f"+- {fit.ci.t975 * se / MPa:.3g}", "MPa")
         _out.print(t)
-        from fingersim.fit.stats import test_kind
+        from fingersim.fit.stats import test_kind  # lazy: imported with the fit above
 
         q = Table(title="fit quality", header_style="bold")
         for col in ("test", "kind", "n", "R^2", "RMS", "unit", "rel. RMS [%]"):
@@ -129,7 +111,7 @@ def material(
                    f"in {fit.wall_time:.2f} s", highlight=False)
         _out.print(f"Drucker: {fit.drucker}", highlight=False)
     for w in fit.warnings:
-        _err.print(f"[yellow]warning:[/] {escape(w)}", highlight=False, soft_wrap=True)
+        say_error("warning", w, "yellow")
     _out.print(f"wrote {', '.join(str(p) for p in paths)}", highlight=False, soft_wrap=True)
 
 
@@ -148,7 +130,7 @@ def lumped(
         figures: bool = typer.Option(True, help="write the measured-vs-simulated figure"),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="no tables")) -> None:
     """Fit lumped-finger parameters to measured marker trajectories; write the fitted case."""
-    from fingersim.fit.lumped import fit_lumped
+    from fingersim.fit.lumped import fit_lumped  # lazy: the lumped engine and scipy (1.1-1.3 s, measured)
 
     names = [v.strip() for v in vary.split(",") if v.strip()]
     try:
@@ -176,5 +158,5 @@ def lumped(
         _out.print(f"RMS {fit.rms * 1e6:.4g} um ({per} um); {fit.n_sim} simulations in {fit.wall_time:.2f} s",
                    highlight=False)
     for w in fit.warnings:
-        _err.print(f"[yellow]warning:[/] {escape(w)}", highlight=False, soft_wrap=True)
+        say_error("warning", w, "yellow")
     _out.print(f"wrote {', '.join(str(p) for p in paths)}", highlight=False, soft_wrap=True)
