@@ -21,7 +21,7 @@ from fingersim.errors import CaseError, SimulationError
 # A library logs; the application (our CLI, or the user's) decides where it goes.
 _logging.getLogger(__name__).addHandler(_logging.NullHandler())
 
-_API = ("load_case", "shipped_case", "shipped_cases", "run")
+_API = ("load_case", "shipped_case", "shipped_cases", "check", "run", "write")
 
 
 def __getattr__(name: str):
@@ -40,5 +40,7 @@ __all__ = [
     "load_case",
     "shipped_case",
     "shipped_cases",
+    "check",
     "run",
+    "write",
 ]

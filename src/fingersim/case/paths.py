@@ -74,8 +74,12 @@ class FieldPath:
         with ``si_numbers`` a plain number for a quantity is taken in SI (Python callers). Plain
         values go through as they are and are checked when the document is validated.
         """
-        if isinstance(given, (dict, list)):
-            raise CaseError(where, given, f"a single value for {self.text}")
+        if isinstance(given, (dict, list, tuple)):
+            if not isinstance(self.base_value, (dict, list, tuple, BaseModel)):
+                raise CaseError(where, given, f"a single value for {self.text}")
+            if self.dimension is not None and isinstance(given, (list, tuple)):
+                return [self.value(x, f"{where}[{i}]", si_numbers=si_numbers)[0] for i, x in enumerate(given)], given
+            return given, given
         if self.dimension is not None:
             if si_numbers and isinstance(given, (int, float)) and not isinstance(given, bool):
                 if not math.isfinite(given):
@@ -170,8 +174,9 @@ def _bounds(info, dim: Dim | None) -> tuple[float, float, bool]:
     return lo, hi, strict
 
 
-def resolve(case: BaseModel, text: object, where: str) -> FieldPath:
+def resolve(case: BaseModel, text: object, where: str, *, whole: bool = False) -> FieldPath:
     """Check that ``text`` names one scalar field of ``case``; find its dimension and bounds.
+    With ``whole`` it may also name a list or a table as a whole (``plate.time``).
 
     Errors name ``where`` (e.g. ``vary``), the path, and what exists at the point it went wrong.
     """
@@ -201,6 +206,9 @@ def resolve(case: BaseModel, text: object, where: str) -> FieldPath:
                 raise CaseError(where, text, f"{here} has {len(obj)} entries: index 0..{len(obj) - 1}")
             obj = obj[step]
     name = label(steps)
+    if whole and isinstance(obj, (BaseModel, list, tuple, dict)):
+        dim = field_dim(info) if info is not None else None
+        return FieldPath(name, steps, dim.dimension if dim is not None else None, False, obj)
     if isinstance(obj, BaseModel):
         raise CaseError(where, text, f"{name} is a table, not a value; name one of its fields: "
                         f"{', '.join(type(obj).model_fields)}")

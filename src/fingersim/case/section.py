@@ -85,12 +85,13 @@ class Section(BaseModel):
     def replace(self, changes: Mapping[str, Any] | None = None, /, **fields: Any):
         """A copy with the fields at the given dotted paths changed, validated as a file is.
 
-        Values are given as in a file (``"0.05 ms"``, ``1.2``, ``"s3"``); a plain number for a
-        quantity is taken in SI. Raises CaseError naming the path."""
+        Values are given as in a file (``"0.05 ms"``, ``1.2``, ``"s3"``, a list for a list field:
+        ``{"plate.time": ["0 s", "1 s"]}``); a plain number for a quantity is taken in SI.
+        Raises CaseError naming the path."""
         changes = {**(changes or {}), **fields}
         doc = to_document(self)
         for path, value in changes.items():
-            fp = resolve(self, path, path)
+            fp = resolve(self, path, path, whole=True)
             given, _ = fp.value(value, path, si_numbers=True)
             set_value(doc, fp.steps, given)
         try:
