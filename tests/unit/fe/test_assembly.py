@@ -282,6 +282,32 @@ def test_parallel_kernel_and_element_subsets_equal_serial(kind):
     np.testing.assert_allclose(data, r0.data, atol=1e-13 * np.abs(r0.data).max())
 
 
+@pytest.mark.parametrize("j0", ["linear", "centroid", "average"])
+def test_a_shared_reference_gives_the_same_assembly_and_output(j0):
+    """An assembler built on another's reference data (gradients, J0 tables, pattern) is the
+    same assembler: identical force, tangent, stress output; a foreign reference is refused."""
+    mesh = rect_mesh("CPE8", 3, 2, distort=0.2)
+    u = deformed(mesh)
+    own = Assembler(mesh, PRONY, thickness=T, formulation="fbar", j0=j0)
+    shared = Assembler(mesh, PRONY, thickness=T, formulation="fbar", j0=j0, reference=own.reference)
+    assert shared.dNdX is own.dNdX and shared.pattern is own.pattern
+    so = history(own)
+    r0 = own.assemble(u, dt=0.1, state_old=so, state_new=own.new_state())
+    f0, k0 = r0.f_int.copy(), r0.data.copy()
+    r1 = shared.assemble(u, dt=0.1, state_old=so, state_new=shared.new_state())
+    np.testing.assert_array_equal(r1.f_int, f0)
+    np.testing.assert_array_equal(r1.data, k0)
+    for a, b in zip(own.output(u, dt=0.1, state_old=so), shared.output(u, dt=0.1, state_old=so)):
+        np.testing.assert_array_equal(a, b)
+    with pytest.raises(ValueError):
+        Assembler(mesh, PRONY, thickness=T, formulation="standard", reference=own.reference)
+    with pytest.raises(ValueError):
+        Assembler(rect_mesh("CPE8", 3, 2), PRONY, thickness=T, formulation="fbar", j0=j0, reference=own.reference)
+    with pytest.raises(ValueError):
+        Assembler(mesh, PRONY, thickness=T, formulation="fbar", j0=j0, reference=own.reference,
+                  pattern=Assembler(mesh, PRONY, thickness=T).pattern)
+
+
 def test_homogeneous_output_le_and_cauchy():
     mesh = rect_mesh("CPE8", 2, 2, distort=0.25)
     a = Assembler(mesh, OGDEN, thickness=T, formulation="fbar")

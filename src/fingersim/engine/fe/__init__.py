@@ -52,7 +52,7 @@ def run(model: FEModel, procedure: Procedure, frame_times, *, progress: Callable
     """
     t0 = _time.perf_counter()
     solver = Solver(model, procedure, backend)
-    recorder = Recorder(model, frame_times, pattern=solver.pattern)
+    recorder = Recorder(model, frame_times, reference=solver.asm.reference)
 
     def output(**status) -> FEOutput:
         return recorder.output(solver.log, linear_solver=solver.solver.backend,

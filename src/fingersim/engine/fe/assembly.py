@@ -659,6 +659,21 @@ def linear_projection(mesh, wdet: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(np.einsum("eqi,eij,epj->eqp", phi, np.linalg.inv(M), wphi))
 
 
+@dataclass(frozen=True)
+class Reference:
+    """What an assembler computes once from the reference mesh, read-only: shareable by the
+    assemblers of one mesh with the same formulation and J0 choice (:attr:`Assembler.reference`)."""
+
+    mesh: object  # the Mesh it was computed on
+    form: int  # FORMULATIONS value
+    j0mode: int  # J0_CHOICES value
+    dNdX: np.ndarray  # (ne, nq, nen, 2) [1/m] reference shape gradients at the points
+    wdet: np.ndarray  # (ne, nq) [m^2] quadrature weight x det J
+    dNdX0: np.ndarray  # (ne, nen, 2) [1/m] centroid gradients (F-bar "centroid"), else (1, 1, 2) unused
+    proj: np.ndarray  # (ne, nq, nq) linear J0 projection (F-bar "linear"), else (1, 1, 1) unused
+    pattern: CSRPattern  # the tangent's CSR pattern of the mesh
+
+
 class Assembler:
     """Internal force, tangent and point output of one material on (a subset of) a mesh.
 
@@ -668,12 +683,14 @@ class Assembler:
     ignored by ``"standard"``). ``elements``:
     element indices this assembler covers (default: all; give several assemblers the same
     ``pattern`` and ``accumulate=True`` to mix materials). ``parallel``: use the parallel kernel
-    (default: False, see :meth:`assemble`).
+    (default: False, see :meth:`assemble`). ``reference``: the :attr:`reference` of another
+    assembler of the same mesh, formulation and J0 choice, to share instead of computing it
+    again (its pattern included); ``pattern``: the CSR pattern alone.
     """
 
     def __init__(self, mesh, material, *, thickness: float, formulation: str = "standard",
                  j0: str | None = None, elements=None, pattern: CSRPattern | None = None,
-                 parallel: bool = False):
+                 parallel: bool = False, reference: Reference | None = None):
         if j0 is None:
             j0 = DEFAULT_J0.get(mesh.kind, "average")
         if formulation not in FORMULATIONS:
@@ -706,17 +723,26 @@ class Assembler:
         self.j0mode = J0_CHOICES[j0]
         self.element = element_type(mesh.kind)
         self.conn = np.ascontiguousarray(mesh.elements, dtype=np.int64)
-        self.dNdX, self.wdet = reference_gradients(mesh)
-        self.dNdX0 = (centroid_gradients(mesh) if (self.form != 0 and self.j0mode == 1)
-                      else np.zeros((1, 1, 2)))
-        self.proj = (linear_projection(mesh, self.wdet) if (self.form != 0 and self.j0mode == 2)
-                     else np.zeros((1, 1, 1)))
+        if reference is None:
+            dNdX, wdet = reference_gradients(mesh)
+            reference = Reference(
+                mesh=mesh, form=self.form, j0mode=self.j0mode, dNdX=dNdX, wdet=wdet,
+                dNdX0=centroid_gradients(mesh) if (self.form != 0 and self.j0mode == 1) else np.zeros((1, 1, 2)),
+                proj=linear_projection(mesh, wdet) if (self.form != 0 and self.j0mode == 2) else np.zeros((1, 1, 1)),
+                pattern=pattern if pattern is not None else csr_pattern(mesh))
+        elif reference.mesh is not mesh or (reference.form, reference.j0mode) != (self.form, self.j0mode):
+            raise ValueError("reference: computed for another mesh, formulation or J0 choice")
+        elif pattern is not None and pattern is not reference.pattern:
+            raise ValueError("pattern: give the reference's pattern, or no pattern, with a reference")
+        self.reference = reference
+        self.dNdX, self.wdet = reference.dNdX, reference.wdet
+        self.dNdX0, self.proj = reference.dNdX0, reference.proj
         self.elements = (np.arange(mesh.n_elem, dtype=np.int64) if elements is None
                          else np.ascontiguousarray(np.unique(np.asarray(elements, dtype=np.int64))))
         if self.elements.size and (self.elements[0] < 0 or self.elements[-1] >= mesh.n_elem):
             bad = int(self.elements[0] if self.elements[0] < 0 else self.elements[-1])
             raise CaseError("elements", bad, f"element indices in [0, {mesh.n_elem})")
-        self.pattern = pattern if pattern is not None else csr_pattern(mesh)
+        self.pattern = reference.pattern
         self.parallel = bool(parallel)
         ne, nq, nen = mesh.n_elem, self.element.nq, self.element.nen
         self.n_dof = mesh.n_dof

@@ -23,10 +23,9 @@ import math
 
 import numpy as np
 
-from fingersim.engine.fe.assembly import Assembler
+from fingersim.engine.fe.assembly import Assembler, Reference
 from fingersim.engine.fe.elements import element_type, nodal_average
 from fingersim.engine.fe.output import FEFrame, FEHistory, FEOutput, tensor_shear
-from fingersim.engine.fe.sparse import CSRPattern
 from fingersim.engine.fe.state import Increment, RunLog
 from fingersim.errors import SimulationError
 from fingersim.model.fe.geometry import tributary_lengths
@@ -36,22 +35,24 @@ from fingersim.model.fe.model import FEModel
 class Recorder:
     """Histories and frames of one run of ``model``; frames at ``frame_times`` [s].
 
-    ``pattern``: the CSR pattern of the mesh's tangent, to share with the procedure's assembler
-    instead of building it again (34 ms at 13k DOF; the recorder never assembles a tangent).
-    Call :meth:`record` with every converged increment (t = 0 first), :meth:`output` at the end.
+    ``reference``: the :attr:`~fingersim.engine.fe.assembly.Assembler.reference` of the
+    procedure's assembler (same mesh, formulation and J0 choice), shared instead of computed
+    again by each of the recorder's two assemblers (reference gradients and CSR pattern: ~50 ms
+    at 13k DOF). Call :meth:`record` with every converged increment (t = 0 first),
+    :meth:`output` at the end.
     """
 
-    def __init__(self, model: FEModel, frame_times, *, pattern: CSRPattern | None = None):
+    def __init__(self, model: FEModel, frame_times, *, reference: Reference | None = None):
         mesh = model.mesh
         self.model = model
         self.frame_times = sorted(float(x) for x in frame_times)
         self.names = list(model.sensors)
         self._full = Assembler(mesh, model.material, thickness=model.thickness, formulation=model.formulation,
-                               pattern=pattern)
+                               reference=reference)
         nodes = np.array([model.sensors[n] for n in self.names], dtype=np.int64)
         elems = np.flatnonzero(np.isin(mesh.elements, nodes).any(axis=1))
         self._sub = Assembler(mesh, model.material, thickness=model.thickness, formulation=model.formulation,
-                              elements=elems, pattern=self._full.pattern)
+                              elements=elems, reference=self._full.reference)
         self._scratch = self._full.new_state()  # written by the stress output, never read
         self._extrapolation = element_type(mesh.kind).extrapolation  # (nen, nq)
         # per sensor: the elements holding its node and its local index in each
