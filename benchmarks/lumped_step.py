@@ -4,7 +4,7 @@ Run with the project's interpreter::
 
     .venv/bin/python benchmarks/lumped_step.py [--quick]
 
-The model is the shipped case ``seed000_340gf``: the 3 x 5 lattice, 30 DOF, 5 contacts,
+The model is the shipped case ``slide_340gf``: the 3 x 5 lattice, 30 DOF, 5 contacts,
 dt = 1e-4 s, F_T = 6.9 N and F_N = 340 gf on the bone (the finger slides and accelerates, so the
 contacts keep changing status at the start and the rear ones lift off: not a trivial
 all-stuck run). Both one-step integrators are timed: ``theta_moreau_jean`` (theta = 1/2) and
@@ -77,7 +77,7 @@ from fingersim.api import lumped_settings, shipped_case
 from fingersim.engine.lumped.simulate import Settings, simulate
 from fingersim.model.lumped import LumpedModel, build_lumped_model
 
-CASE = "seed000_340gf"
+CASE = "slide_340gf"
 SCHEMES = {"theta_mj": "theta_moreau_jean", "split": "moreau_rk4"}
 PEER = Path(__file__).resolve().parent / "peers" / "siconos_lumped.py"
 SYSTEM_PYTHON = "/usr/bin/python3"

@@ -5,7 +5,7 @@ Run with the project's interpreter::
     .venv/bin/python benchmarks/sweep_scaling.py [--repeats 3] [--runs 64] [--quick]
 
 The sweep is a grid of 8 x 8 bone loads (F_T 1..6 N x F_N 150..400 gf) on the shipped case
-``seed000_reading_4p6N_340gf``, each run 10 s of simulated time (10^5 steps of 0.1 ms, every
+``slide_reading_4p6N_340gf``, each run 10 s of simulated time (10^5 steps of 0.1 ms, every
 100th recorded), about 0.25 s of engine time: the stability estimate, the time loop, the metrics.
 Each run writes what ``fingersim run`` writes (history.h5, history.csv, summary.json; no
 figures) plus the sweep's own case.toml and marker.
@@ -79,7 +79,7 @@ def warm() -> float:
     t = time.perf_counter()
     import fingersim.api as api
 
-    c = api.shipped_case("seed000_reading_4p6N_340gf")
+    c = api.shipped_case("slide_reading_4p6N_340gf")
     c = c.model_copy(update={"integrator": c.integrator.model_copy(update={"duration": 0.002})})
     api.run(c)
     return time.perf_counter() - t
@@ -95,7 +95,7 @@ def plan_of(n_runs: int):
         raise SystemExit(f"--runs must be a square (a grid side x side), got {n_runs}")
     return parse_sweep({
         "name": "sweep_scaling",
-        "base": "seed000_reading_4p6N_340gf",
+        "base": "slide_reading_4p6N_340gf",
         "set": {"integrator.duration": "10 s", "output.every": 100, "classify.window": "1 s"},
         "vary": {"loads[0].fx": [f"{float(x)!r} N" for x in np.linspace(1.0, 6.0, side)],
                  "loads[0].fy": [f"{-float(x)!r} gf" for x in np.linspace(150.0, 400.0, side)]},

@@ -15,7 +15,7 @@ from pathlib import Path
 import fingersim as fs
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else "results/fe_own_protocol")
-case = fs.shipped_case("seed001_gls40_silicone_3mm").replace({
+case = fs.shipped_case("skin_recovery_gls40_silicone_3mm").replace({
     "name": "silicone_5N_3s",
     "geometry.refinement": 0.5,
     "plate.time": ["0 s", "0.5 s", "3.5 s", "4 s", "8 s"],

@@ -14,7 +14,7 @@ from pathlib import Path
 import fingersim as fs
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else "results/python_api")
-case = fs.shipped_case("seed000_reading_4p6N_340gf")
+case = fs.shipped_case("slide_reading_4p6N_340gf")
 for mu in (1.0, 1.5, 2.0):
     c = case.replace({"contact.mu": mu, "integrator.duration": "0.3 s", "name": f"reading_mu{mu:g}"})
     res = fs.run(c)

@@ -1,12 +1,12 @@
 """Write a synthetic motion-capture recording of the seed finger, and its fit file, to try
 `fingersim fit lumped` on.
 
-The recording: the shipped case ``seed000_reading_4p6N_340gf`` (k_T = 31900 N/m, mu = 1.5) run for
+The recording: the shipped case ``slide_reading_4p6N_340gf`` (k_T = 31900 N/m, mu = 1.5) run for
 0.1 s; markers on e1, e3, e5 and the bone s3, sampled at 1 kHz from 20 ms before the load,
 in a camera frame shifted by (100, -50) mm, with 5 um of Gaussian noise (seed 0)::
 
     python examples/fit/make_markers.py results/markers
-    fingersim fit lumped seed000_reading_4p6N_340gf results/markers/markers.csv \\
+    fingersim fit lumped slide_reading_4p6N_340gf results/markers/markers.csv \\
         --vary k_T,mu --fit-file results/markers/fit.toml --out results/markers/fit
 
 (the fit starts from the case's own values; edit the case's k_T and mu to start elsewhere).
@@ -20,7 +20,7 @@ import numpy as np
 
 import fingersim as fs
 
-CASE = "seed000_reading_4p6N_340gf"
+CASE = "slide_reading_4p6N_340gf"
 MARKERS = {"m1": "e1", "m3": "e3", "m5": "e5", "bone": "s3"}
 FRAME = (0.100, -0.050)  # [m] camera origin in the case frame
 NOISE = 5e-6  # [m]

@@ -8,7 +8,7 @@ case file (:mod:`fingersim.case`) -> model (:mod:`fingersim.model`) -> engine
 The Python API mirrors the CLI::
 
     import fingersim as fs
-    case = fs.load_case("seed000_340gf.toml")   # or fs.shipped_case("seed000_340gf")
+    case = fs.load_case("slide_340gf.toml")   # or fs.shipped_case("slide_340gf")
     result = fs.run(case)                       # model + engine + metrics
     result.summary["regime"]
     result.write("out/")                        # history.h5, history.csv, summary.json, figures

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 BIN = Path(sys.executable).parent
-BASE = "seed000_reading_4p6N_340gf"
+BASE = "slide_reading_4p6N_340gf"
 
 
 def free_port() -> int:

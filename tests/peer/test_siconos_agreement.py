@@ -50,7 +50,7 @@ SYSTEM_PYTHON = "/usr/bin/python3"
 PEER = Path(__file__).resolve().parents[2] / "benchmarks" / "peers" / "siconos_lumped.py"
 DURATION = 0.3  # [s]
 RTOL = 1e-10  # [-] see the module docstring
-CASES = {"literal_340gf": "seed000_340gf", "reading_4p6N_340gf": "seed000_reading_4p6N_340gf"}
+CASES = {"literal_340gf": "slide_340gf", "reading_4p6N_340gf": "slide_reading_4p6N_340gf"}
 
 
 def _siconos_missing() -> str | None:

@@ -13,12 +13,12 @@ from fingersim.case.toml import dumps
 
 @pytest.fixture(scope="module")
 def lumped():
-    return fs.shipped_case("seed000_340gf")
+    return fs.shipped_case("slide_340gf")
 
 
 @pytest.fixture(scope="module")
 def fe():
-    return fs.shipped_case("seed001_gls40_silicone_3mm")
+    return fs.shipped_case("skin_recovery_gls40_silicone_3mm")
 
 
 def test_parse_path():

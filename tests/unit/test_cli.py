@@ -36,12 +36,12 @@ def test_help_on_every_command():
 def test_cases_lists_the_seed_cases():
     r = runner.invoke(app, ["cases"])
     assert r.exit_code == 0
-    for name in ("seed000_340gf", "seed000_280gf", "seed000_reading_4p6N_340gf"):
+    for name in ("slide_340gf", "slide_280gf", "slide_reading_4p6N_340gf"):
         assert name in r.output
 
 
 def test_show_prints_units():
-    r = runner.invoke(app, ["show", "seed000_340gf"])
+    r = runner.invoke(app, ["show", "slide_340gf"])
     assert r.exit_code == 0
     assert "31900 N/m" in r.output and "-3.33426 N" in r.output
 
@@ -129,7 +129,7 @@ duration = "1 s"
 @pytest.mark.parametrize("axis", [["--ft", "1 N", "--ft", "8 N"], ["--r", "0.5", "--r", "1.5"]])
 def test_map_writes_a_table_and_a_figure(tmp_path, axis):
     out = tmp_path / "map"
-    r = fs("map", "seed000_340gf", "--fn", "2 N", "--fn", "4 N", *axis, "--n", "2",
+    r = fs("map", "slide_340gf", "--fn", "2 N", "--fn", "4 N", *axis, "--n", "2",
            "--duration", "0.3 s", "--out", str(out))
     assert r.returncode == 0, r.stderr
     rows = (out / "regime_map.csv").read_text().splitlines()

@@ -184,7 +184,7 @@ def test_fit_file_with_a_non_finite_offset(tmp_path):
     data = tmp_path / "markers.csv"
     data.write_text("time [s],x_m1 [m],y_m1 [m]\n0,0,0\n0.001,0,0\n0.002,0,0\n")
     out = tmp_path / "fitted"
-    r = invoke("fit", "lumped", "seed000_reading_4p6N_340gf", data, "--vary", "k_T", "--fit-file", fit, "--out", out)
+    r = invoke("fit", "lumped", "slide_reading_4p6N_340gf", data, "--vary", "k_T", "--fit-file", fit, "--out", out)
     one_line_exit_2(r, "time.offset")
     assert not out.exists()
     one_line_exit_2(invoke("validate", fit), "time.offset")

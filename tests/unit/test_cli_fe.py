@@ -14,7 +14,7 @@ from fingersim.studies.skin_recovery import STUDIES
 
 runner = CliRunner()
 PNG = b"\x89PNG\r\n\x1a\n"
-SEED001 = STUDIES["seed001"]
+CREEP_PROTOCOL = STUDIES["skin_recovery"]
 
 
 def invoke(*args):
@@ -100,23 +100,23 @@ def test_materials_show_bad_name_one_line_exit_2_nothing_written(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
-def test_cases_lists_the_seed001_cases():
+def test_cases_lists_the_skin_recovery_cases():
     r = invoke("cases")
     assert r.exit_code == 0, r.output
-    for name in SEED001:
+    for name in CREEP_PROTOCOL:
         assert name in r.output
     assert "substitute" in r.output
 
 
-@pytest.mark.parametrize("name", SEED001)
-def test_shipped_seed001_case_validates(name):
+@pytest.mark.parametrize("name", CREEP_PROTOCOL)
+def test_shipped_skin_recovery_case_validates(name):
     r = invoke("validate", name)
     assert r.exit_code == 0, r.output
     assert f"ok: {name} (engine fe)" in r.output
 
 
-def test_show_seed001_case_prints_units():
-    r = invoke("show", "seed001_poly74_45_polyurethane_5mm")
+def test_show_skin_recovery_case_prints_units():
+    r = invoke("show", "skin_recovery_poly74_45_polyurethane_5mm")
     assert r.exit_code == 0, r.output
     for text in ("0.005 m", "0.01 m", "[0, 10, 10, 0, 0] N", "[0, 1, 6, 7, 17] s", "'poly74_45_polyurethane'"):
         assert text in r.output

@@ -17,7 +17,7 @@ MU = 1.5
 
 @pytest.fixture(scope="module")
 def base():
-    return fs.shipped_case("seed000_340gf")
+    return fs.shipped_case("slide_340gf")
 
 
 @pytest.fixture(scope="module")

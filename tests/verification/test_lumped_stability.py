@@ -14,7 +14,7 @@ from fingersim.model.lumped import build_lumped_model
 
 @pytest.fixture(scope="module")
 def seed():
-    case = fs.shipped_case("seed000_reading_4p6N_340gf")
+    case = fs.shipped_case("slide_reading_4p6N_340gf")
     return case, build_lumped_model(case)
 
 

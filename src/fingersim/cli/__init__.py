@@ -192,7 +192,7 @@ def _range(values: Optional[list[str]], dimension: str, field: str) -> Optional[
 
 
 @app.command("map")
-def map_(case: str = typer.Argument("seed000_340gf", help="base case (its first constant load is varied)"),
+def map_(case: str = typer.Argument("slide_340gf", help="base case (its first constant load is varied)"),
          fn: Optional[list[str]] = typer.Option(None, help="F_N range: --fn MIN --fn MAX, with units"),
          ft: Optional[list[str]] = typer.Option(None, help="F_T range: --ft MIN --ft MAX, with units"),
          r: Optional[list[float]] = typer.Option(None, help="instead of --ft: r = F_T/(mu F_N) range, --r MIN --r MAX"),
@@ -453,7 +453,7 @@ def materials_show(
 
 
 @app.command()
-def study(name: str = typer.Argument(..., help="the study: seed001"),
+def study(name: str = typer.Argument(..., help="the study: skin_recovery"),
           out: Optional[Path] = typer.Option(None, "--out", "-o", help="output directory [default: results/study_<name>]"),
           quick: bool = typer.Option(False, "--quick", help="coarse meshes (element sizes x 2): a smoke run"),
           figures: bool = typer.Option(True, help="write each run's PNG figures"),

@@ -125,7 +125,7 @@ class Protocol:
                    recovery_fraction=recovery_fraction)
 
 
-SEED001 = Protocol()
+CREEP_PROTOCOL = Protocol()
 
 
 # ---------------------------------------------------------------------------------------------
@@ -220,7 +220,7 @@ def recovery_time(t, le22, t_release: float = 7.0, t_ref: float | None = None, f
     return Recovery(t_cross - t_release, t_cross, t_ref, ref, thr, float(t_release), float(fraction))
 
 
-def recoveries(t, le22, protocol: Protocol = SEED001) -> dict[str, Recovery]:
+def recoveries(t, le22, protocol: Protocol = CREEP_PROTOCOL) -> dict[str, Recovery]:
     """Both readings of the reference instant: ``{"unload_start": ..., "release": ...}``."""
     return {r: recovery_time(t, le22, protocol.t_release, protocol.reference_time(r), protocol.recovery_fraction)
             for r in READINGS}
@@ -245,7 +245,7 @@ def _abs_max(t: np.ndarray, y: np.ndarray) -> tuple[float, float]:
 # the summary
 # ---------------------------------------------------------------------------------------------
 
-def sensor_metrics(t, q: Mapping[str, np.ndarray], protocol: Protocol = SEED001) -> dict:
+def sensor_metrics(t, q: Mapping[str, np.ndarray], protocol: Protocol = CREEP_PROTOCOL) -> dict:
     """The metrics of one sensor's {"U2", "LE22", "S22"} histories."""
     t = np.asarray(t, dtype=float)
     le, u2 = np.asarray(q["LE22"], dtype=float), np.asarray(q["U2"], dtype=float)
@@ -265,7 +265,7 @@ def sensor_metrics(t, q: Mapping[str, np.ndarray], protocol: Protocol = SEED001)
     return out
 
 
-def fe_summary(history, frames: Iterable = (), protocol: Protocol = SEED001, *,
+def fe_summary(history, frames: Iterable = (), protocol: Protocol = CREEP_PROTOCOL, *,
                wall_time: float | None = None) -> dict:
     """The metrics of a run (module docstring) with a ``units`` table.
 

@@ -22,7 +22,7 @@ from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
-from fingersim.post.fe_metrics import READINGS, SEED001, Protocol, recoveries
+from fingersim.post.fe_metrics import READINGS, CREEP_PROTOCOL, Protocol, recoveries
 from fingersim.post.figures import pyplot as _plt, save_png as _save
 from fingersim.results.fe import I12, LE_COMPONENTS, S_COMPONENTS, frames_at
 
@@ -43,7 +43,7 @@ def figures(result, out: Path) -> list[Path]:
     """The figures of an FE run (:class:`~fingersim.results.fe.FEResult`) into ``out``: U2 and LE22
     at the sensors, the plate, LE22 contours at the protocol's instants (its own load table's)."""
     summary = result.full_summary()
-    protocol = Protocol.from_dict(summary["protocol"]) if summary.get("protocol") else SEED001
+    protocol = Protocol.from_dict(summary["protocol"]) if summary.get("protocol") else CREEP_PROTOCOL
     h, name = result.history, result.case_name
     paths = [plot_sensor_U2(h, out / FIGURES[0], protocol=protocol, title=name),
              plot_sensor_LE22(h, out / FIGURES[1], protocol=protocol, title=name),
@@ -73,7 +73,7 @@ def _phases(ax, protocol: Protocol, t_max: float) -> None:
 # histories
 # ---------------------------------------------------------------------------------------------
 
-def plot_sensor_U2(history, path: Path, protocol: Protocol = SEED001, title: str | None = None) -> Path:
+def plot_sensor_U2(history, path: Path, protocol: Protocol = CREEP_PROTOCOL, title: str | None = None) -> Path:
     """U2 [mm] against time at each sensor node (a panel per sensor; the plate's U2 dashed)."""
     plt = _plt()
     names = list(history.sensors)
@@ -94,7 +94,7 @@ def plot_sensor_U2(history, path: Path, protocol: Protocol = SEED001, title: str
     return _save(fig, path)
 
 
-def plot_sensor_LE22(history, path: Path, protocol: Protocol = SEED001, title: str | None = None) -> Path:
+def plot_sensor_LE22(history, path: Path, protocol: Protocol = CREEP_PROTOCOL, title: str | None = None) -> Path:
     """LE22 [-] against time per sensor: the whole run (left) and the recovery (right, zoomed),
     with the thresholds of both readings and the recovery instants marked."""
     plt = _plt()
@@ -149,7 +149,7 @@ def plot_sensor_LE22(history, path: Path, protocol: Protocol = SEED001, title: s
     return _save(fig, path)
 
 
-def plot_plate(history, path: Path, protocol: Protocol = SEED001, title: str | None = None) -> Path:
+def plot_plate(history, path: Path, protocol: Protocol = CREEP_PROTOCOL, title: str | None = None) -> Path:
     """Plate force and displacement, contact half-width and the solver's effort against time."""
     plt = _plt()
     h = history
@@ -272,7 +272,7 @@ def plot_contours(mesh, frames: Sequence, path: Path, times: Iterable[float] | N
 # the study
 # ---------------------------------------------------------------------------------------------
 
-SEED_FINDINGS = (
+PAPER_FINDINGS = (
     "seed (Cabibihan et al. 2016): silicone GLS 40 recovers fully within ~1 s of release, "
     "negligible residual strain at 10 s;\n"
     "polyurethane Poly 74-45 creeps visibly during the hold (1-6 s), ~0.5 % residual strain 10 s after release"
@@ -351,5 +351,5 @@ def study_figure(rows: Sequence[Mapping], path: Path, title: str | None = None) 
     fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.93))
     fig.legend(list(legend.values()), list(legend.keys()), loc="upper center", ncol=min(len(legend), 3),
                fontsize=8, bbox_to_anchor=(0.5, 0.97), frameon=False)
-    fig.text(0.5, -0.01, SEED_FINDINGS, ha="center", va="top", fontsize=7.5, color="0.25")
+    fig.text(0.5, -0.01, PAPER_FINDINGS, ha="center", va="top", fontsize=7.5, color="0.25")
     return _save(fig, path)

@@ -97,7 +97,7 @@ def plot_map(points, mu: float, path: Path, title: str = "", yaxis: str = "F_T")
 def plot_overview(results: dict, path: Path) -> Path:
     """Four panels: x(t) of e1..e5 for the literal cases and the reading (seed Fig. 2 style)."""
     plt = _plt()
-    names = ["seed000_340gf", "seed000_280gf", "seed000_reading_4p6N_340gf", "seed000_spring_drive_280gf"]
+    names = ["slide_340gf", "slide_280gf", "slide_reading_4p6N_340gf", "slide_spring_drive_280gf"]
     titles = ["literal 340 gf, F_T = 6.9 N", "literal 280 gf, F_T = 6.9 N",
               "reading: 340 gf, F_T = 4.6 N", "280 gf, spring drive 20 mm/s"]
     fig, axes = plt.subplots(2, 2, figsize=(10, 6.4))
@@ -115,7 +115,7 @@ def plot_overview(results: dict, path: Path) -> Path:
         ax.set_title(f"{title}\n-> {s['regime'].replace('_', ' ')}{ratio}", fontsize=9)
         ax.set_xlabel("time [s]")
         ax.set_ylabel("x displacement [mm]")
-        if name in ("seed000_340gf", "seed000_280gf"):  # metres of sliding: log scale
+        if name in ("slide_340gf", "slide_280gf"):  # metres of sliding: log scale
             ax.set_yscale("symlog", linthresh=1.0)
         ax.grid(alpha=0.3)
     axes.flat[0].legend(ncol=5, fontsize=7)

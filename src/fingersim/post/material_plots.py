@@ -36,12 +36,12 @@ import numpy as np
 
 from fingersim.materials import Ogden, Prony, load_material_info, uniaxial_nominal_stress
 from fingersim.materials.homogeneous import creep_history
-from fingersim.post.fe_metrics import SEED001, Protocol, recoveries, residual_LE22, value_at
+from fingersim.post.fe_metrics import CREEP_PROTOCOL, Protocol, recoveries, residual_LE22, value_at
 from fingersim.post.figures import pyplot as _plt, save_png as _save
 
 MPa = 1e6
-SEED_TIMES = (0.0, 1.0, 6.0, 7.0, 17.0)  # [s] the seed's load breakpoints
-SEED_SHAPE = (0.0, 1.0, 1.0, 0.0, 0.0)  # [-] amplitude at those times
+PROTOCOL_TIMES = (0.0, 1.0, 6.0, 7.0, 17.0)  # [s] the seed's load breakpoints
+PROTOCOL_SHAPE = (0.0, 1.0, 1.0, 0.0, 0.0)  # [-] amplitude at those times
 DEFAULT_STRESS = -0.2 * MPa  # [Pa] peak nominal stress of the creep test (compression)
 
 
@@ -128,7 +128,7 @@ class Creep:
 
 def _time_grid(dt: float) -> np.ndarray:
     pieces = [np.linspace(a, b, max(2, int(math.ceil((b - a) / dt)) + 1))
-              for a, b in zip(SEED_TIMES[:-1], SEED_TIMES[1:])]
+              for a, b in zip(PROTOCOL_TIMES[:-1], PROTOCOL_TIMES[1:])]
     return np.unique(np.concatenate(pieces))
 
 
@@ -143,12 +143,12 @@ def _elastic_stretch(o: Ogden, p: float) -> float:
 
 
 def creep_response(law, stress: float = DEFAULT_STRESS, dt: float = 5e-3,
-                   protocol: Protocol = SEED001) -> Creep:
+                   protocol: Protocol = CREEP_PROTOCOL) -> Creep:
     """The seed-shaped creep-recovery history of ``law`` at peak nominal stress ``stress`` [Pa]."""
     if not math.isfinite(stress) or stress == 0.0:
         raise ValueError(f"stress = {stress!r}: a non-zero nominal stress [Pa]")
     t = _time_grid(dt)
-    p = stress * np.interp(t, SEED_TIMES, SEED_SHAPE)
+    p = stress * np.interp(t, PROTOCOL_TIMES, PROTOCOL_SHAPE)
     l1, l2 = np.empty_like(t), np.empty_like(t)
     if isinstance(law, Prony):
         props, terms = law.props, law.terms
@@ -201,7 +201,7 @@ def plot_uniaxial(curves: dict, path: Path, title: str = "") -> Path:
     return _save(fig, path)
 
 
-def plot_creep(creep: Creep, path: Path, title: str = "", protocol: Protocol = SEED001) -> Path:
+def plot_creep(creep: Creep, path: Path, title: str = "", protocol: Protocol = CREEP_PROTOCOL) -> Path:
     """LE11 against time (top; elastic levels dashed), the recovery zoomed (bottom left), P11 (bottom right)."""
     plt = _plt()
     fig = plt.figure(figsize=(8.0, 6.0))

@@ -7,7 +7,7 @@ spring-driven load that gives uniform sliding, and writes a table that puts them
 
 Seed 001 (the FE fingertip): the materials x skin thickness study of :mod:`fingersim.studies.skin_recovery`
 on the default meshes (about 30-40 s for the six runs at the time of writing), its table beside
-the seed's findings, in ``<out>/seed001/``.
+the seed's findings, in ``<out>/skin_recovery/``.
 
 The regime map and the study are sweeps (:mod:`fingersim.sweep`); the demo runs both on one local
 Dask cluster (one worker process per core), started once.
@@ -27,36 +27,36 @@ from fingersim.studies.regime_map import regime_map, write_map_table
 from fingersim.studies.skin_recovery import STUDIES, run_study
 from fingersim.sweep.cluster import local_cluster, local_cores
 
-SEED000 = [
-    ("seed000_340gf", "stick-slip, then stop"),
-    ("seed000_280gf", "stick-slip, then uniform motion"),
-    ("seed000_reading_4p6N_340gf", "(reading of the 340 gf claim)"),
-    ("seed000_reading_4p6N_280gf", "(same reading at 280 gf)"),
-    ("seed000_spring_drive_280gf", "(uniform motion through a spring drive)"),
+SLIDE_CASES = [
+    ("slide_340gf", "stick-slip, then stop"),
+    ("slide_280gf", "stick-slip, then uniform motion"),
+    ("slide_reading_4p6N_340gf", "(reading of the 340 gf claim)"),
+    ("slide_reading_4p6N_280gf", "(same reading at 280 gf)"),
+    ("slide_spring_drive_280gf", "(uniform motion through a spring drive)"),
 ]
 
 
 def run_demo(out: Path, progress: Callable[[int, int, str], None] | None = None,
-             map_points: int = 7, seed001: bool = True, seed001_quick: bool = False, **where) -> list[str]:
+             map_points: int = 7, skin_recovery: bool = True, recovery_quick: bool = False, **where) -> list[str]:
     """The demo into ``out``. ``where`` chooses the cluster of the map and the study as for
     :func:`fingersim.sweep.run_sweep` (default: one local cluster for both)."""
     if where:
-        return _run_demo(out, progress, map_points, seed001, seed001_quick, where)
+        return _run_demo(out, progress, map_points, skin_recovery, recovery_quick, where)
     executor = local_cluster(local_cores())
     try:
-        return _run_demo(out, progress, map_points, seed001, seed001_quick, {"client": executor.client})
+        return _run_demo(out, progress, map_points, skin_recovery, recovery_quick, {"client": executor.client})
     finally:
         executor.close()
 
 
-def _run_demo(out: Path, progress, map_points: int, seed001: bool, seed001_quick: bool, where: dict) -> list[str]:
+def _run_demo(out: Path, progress, map_points: int, skin_recovery: bool, recovery_quick: bool, where: dict) -> list[str]:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    n001 = len(STUDIES["seed001"]) if seed001 else 0
-    total = len(SEED000) + 1 + n001
+    n001 = len(STUDIES["skin_recovery"]) if skin_recovery else 0
+    total = len(SLIDE_CASES) + 1 + n001
     rows = []
     results = {}
-    for i, (name, claim) in enumerate(SEED000):
+    for i, (name, claim) in enumerate(SLIDE_CASES):
         if progress:
             progress(i, total, name)
         case = shipped_case(name)
@@ -76,16 +76,16 @@ def _run_demo(out: Path, progress, map_points: int, seed001: bool, seed001_quick
                      "theory_acceleration [m/s^2]": s["sliding_acceleration_theory"],
                      "slip_distance [m]": s.get("slip_distance"), "stick_slip_episodes": s.get("stick_slip_episodes")})
     if progress:
-        progress(len(SEED000), total, "regime map")
-    base = shipped_case("seed000_340gf")
+        progress(len(SLIDE_CASES), total, "regime map")
+    base = shipped_case("slide_340gf")
     FN = np.linspace(1.0, 5.0, map_points)  # [N]
     FT = np.linspace(0.5, 9.0, map_points)  # [N]
     pts = regime_map(base, FN, FT, out=out / "regime_map", **where)
     write_map_table(pts, out / "regime_map" / "regime_map.csv")
     plot_map(pts, base.contact.mu, out / "regime_map" / "regime_map.png",
              title="seed 000 lattice: regime over F_N x F_T (mu = 1.5, 1 s)")
-    plot_overview(results, out / "seed000_overview.png")
-    write_json(out / "seed000_comparison.json", {"rows": rows})
+    plot_overview(results, out / "slide_overview.png")
+    write_json(out / "slide_comparison.json", {"rows": rows})
     lines = [f"{'case':30s} {'seed claims':40s} {'fingersim':22s} {'r':>6s} {'a [m/s^2]':>10s}"]
     for r in rows:
         spring = "spring" in r["case"]  # r = F_T/(mu F_N) needs a given F_T; a spring's depends on the motion
@@ -94,18 +94,18 @@ def _run_demo(out: Path, progress, map_points: int, seed001: bool, seed001_quick
         lines.append(f"{r['case']:30s} {r['seed_claim']:40s} {r['regime']:22s} {ratio} "
                      f"{acc + 0.0 if abs(acc) >= 5e-4 else 0.0:10.3f}")
     text = "\n".join(lines) + "\n"
-    write_text(out / "seed000_comparison.txt", text)
-    lines = lines + [f"wrote {out}/ (per-case directories, regime_map/, seed000_overview.png)"]
-    if seed001:
-        lines += [""] + _seed001(out, progress, total, quick=seed001_quick, where=where)
+    write_text(out / "slide_comparison.txt", text)
+    lines = lines + [f"wrote {out}/ (per-case directories, regime_map/, slide_overview.png)"]
+    if skin_recovery:
+        lines += [""] + _skin_recovery(out, progress, total, quick=recovery_quick, where=where)
     if progress:
         progress(total, total, "done")
     return lines
 
 
-def _seed001(out: Path, progress, total: int, quick: bool, where: dict) -> list[str]:
-    """The seed 001 study (FE fingertip) in ``out/seed001``: its table and verdicts."""
-    done = total - len(STUDIES["seed001"])
-    cb = (lambda p: progress(done + p.done, total, p.last or "seed001")) if progress else None
-    res = run_study("seed001", out / "seed001", quick=quick, progress=cb, **where)
-    return res.lines + [f"wrote {out}/seed001/ (study.csv, study.png, one directory per run)"]
+def _skin_recovery(out: Path, progress, total: int, quick: bool, where: dict) -> list[str]:
+    """The seed 001 study (FE fingertip) in ``out/skin_recovery``: its table and verdicts."""
+    done = total - len(STUDIES["skin_recovery"])
+    cb = (lambda p: progress(done + p.done, total, p.last or "skin_recovery")) if progress else None
+    res = run_study("skin_recovery", out / "skin_recovery", quick=quick, progress=cb, **where)
+    return res.lines + [f"wrote {out}/skin_recovery/ (study.csv, study.png, one directory per run)"]

@@ -2,7 +2,7 @@ r"""Studies: a fixed set of shipped cases run together, tabulated and set beside
 
 ``seed001`` (Cabibihan, Abu Basha, Sadasivuni 2016): the FE fingertip under the seed's creep
 protocol, materials {GLS 40 silicone, Poly 74-45 polyurethane} x skin thickness {1, 3, 5} mm,
-the six shipped cases ``seed001_<material>_<t>mm``. From each run's summary
+the six shipped cases ``skin_recovery_<material>_<t>mm``. From each run's summary
 (:func:`fingersim.post.fe_metrics.study_row`): the recovery time for both readings of the
 reference instant (LE22 at unloading start, 6 s, and at release, 7 s), the residual LE22 10 s
 after release, the largest |LE22| and the LE22 change over the hold (creep).
@@ -18,8 +18,8 @@ The seed's findings are qualitative; they are judged here with explicit threshol
 * polyurethane, "about 0.5 % residual strain 10 s after release": 0.25 % <= |residual| <= 1 %.
 
 A study is a sweep (:mod:`fingersim.sweep`): ``seed001`` is the shipped sweep file
-``data/sweeps/seed001_study.toml``, a grid over ``material.name`` x ``geometry.skin_thickness`` on
-the 3 mm silicone case, whose run cases are the six shipped ``seed001_*`` cases (same name, same
+``data/sweeps/skin_recovery.toml``, a grid over ``material.name`` x ``geometry.skin_thickness`` on
+the 3 mm silicone case, whose run cases are the six shipped ``skin_recovery_*`` cases (same name, same
 fields; only the description differs). The runs go to a Dask cluster (a local one by default),
 each into ``<out>/runs/<case hash>/``, with the sweep's ``results.parquet``/``results.csv``; a
 rerun into the same directory reuses the complete runs. ``quick`` divides the mesh refinement by
@@ -51,13 +51,13 @@ SILICONE = "gls40_silicone"
 POLYURETHANE = "poly74_45_polyurethane"
 THICKNESSES_MM = (1, 3, 5)
 STUDIES: dict[str, list[str]] = {
-    "seed001": [f"seed001_{m}_{t}mm" for m in (SILICONE, POLYURETHANE) for t in THICKNESSES_MM],
+    "skin_recovery": [f"skin_recovery_{m}_{t}mm" for m in (SILICONE, POLYURETHANE) for t in THICKNESSES_MM],
 }
-STUDY_SWEEPS = {"seed001": "seed001_study"}  # the shipped sweep file of each study
+STUDY_SWEEPS = {"skin_recovery": "skin_recovery"}  # the shipped sweep file of each study
 QUICK_REFINEMENT = 0.5  # [-] multiplies geometry.refinement in a quick run (element sizes x 2)
 PRIMARY_SENSOR = "surface"  # the node below the plate: the study table's row
 
-SEED_FINDINGS = {
+PAPER_FINDINGS = {
     SILICONE: "full recovery within ~1 s of release; negligible residual strain at 10 s",
     POLYURETHANE: "visible creep during the hold (1-6 s); ~0.5 % residual strain 10 s after release",
 }
@@ -162,7 +162,7 @@ def run_study(name: str, out: Path, quick: bool = False, progress: Callable | No
                  + (f"; {len(failures)} failed" if failures else ""))
     write_csv(rows, out / "study.csv")
     write_csv(sensor_rows, out / "study_sensors.csv")
-    write_json(out / "study.json", {"study": name, "quick": quick, "criteria": CRITERIA, "seed_findings": SEED_FINDINGS,
+    write_json(out / "study.json", {"study": name, "quick": quick, "criteria": CRITERIA, "seed_findings": PAPER_FINDINGS,
                                     "rows": rows, "sensor_rows": sensor_rows, "verdicts": verdicts,
                                     "failures": failures, "wall_time": total,
                                     "units": {h.split(" [")[0]: h.split(" [")[1].rstrip("]")
@@ -220,7 +220,7 @@ def table_lines(rows: Sequence[Mapping], quick: bool = False) -> list[str]:
     last = None
     for r in sorted(rows, key=lambda r: (r["material"], r["skin_thickness"])):
         mat = r["material"]
-        seed = SEED_FINDINGS.get(mat, "") if mat != last else ""
+        seed = PAPER_FINDINGS.get(mat, "") if mat != last else ""
         last = mat
         lines.append(
             f"{mat:24s} {1e3 * r['skin_thickness']:6.3g} {_fmt(r['recovery_time_unload_start']):>12s} "

@@ -3,7 +3,7 @@
 A sweep file is TOML (docs/sweep.md)::
 
     name = "stick_or_slide"
-    base = "seed000_reading_4p6N_340gf"    # a shipped case, or a case file (relative to this file)
+    base = "slide_reading_4p6N_340gf"    # a shipped case, or a case file (relative to this file)
     run_name = "fn{loads[0].fy}"           # optional: each run case's name, from its inputs
 
     [set]                                  # the same for every run
@@ -393,7 +393,7 @@ def _check_template(template: str, fields: list[FieldPath]) -> None:
 
 
 def _render_name(template: str, given: Mapping[str, Any]) -> str:
-    """``"seed001_{material.name}_{geometry.skin_thickness}"`` -> ``seed001_gls40_silicone_1mm``:
+    """``"skin_recovery_{material.name}_{geometry.skin_thickness}"`` -> ``skin_recovery_gls40_silicone_1mm``:
     each placeholder is the value as written for that run, without spaces."""
     def sub(m):
         v = given[m.group(1).strip()]

@@ -43,7 +43,7 @@ def test_validate_refuses_an_unmeshable_geometry(tmp_path):
 
 def test_a_sweep_point_with_an_unmeshable_geometry_is_refused_before_any_run(tmp_path):
     sweep = tmp_path / "sweep.toml"
-    sweep.write_text('base = "seed001_gls40_silicone_3mm"\n[vary]\n"geometry.refinement" = [1.0, 1e-9]\n')
+    sweep.write_text('base = "skin_recovery_gls40_silicone_3mm"\n[vary]\n"geometry.refinement" = [1.0, 1e-9]\n')
     with pytest.raises(CaseError) as exc:
         load_sweep(sweep)
     assert exc.value.field == "geometry.refinement"

@@ -19,7 +19,7 @@ import pytest
 
 from fingersim.engine.fe.output import FEFrame, FEHistory
 from fingersim.post.fe_metrics import (
-    SEED001, UNITS, Protocol, fe_summary, recovery_time, residual_LE22, study_row, units_table, value_at,
+    CREEP_PROTOCOL, UNITS, Protocol, fe_summary, recovery_time, residual_LE22, study_row, units_table, value_at,
 )
 
 A1, A, B, TAU = 0.10, 0.10, 0.15, 0.3
@@ -169,7 +169,7 @@ def test_value_at_bounds():
 
 def test_protocol_from_the_amplitude_table():
     p = Protocol.from_amplitude([0.0, 1.0, 6.0, 7.0, 17.0], [0.0, 1.0, 1.0, 0.0, 0.0])
-    assert p == SEED001
+    assert p == CREEP_PROTOCOL
     p = Protocol.from_amplitude([0.0, 0.5, 3.0, 3.5, 20.0], [0.0, 10.0, 10.0, 0.0, 0.0], residual_delay=5.0)
     assert (p.t_load_end, p.t_unload_start, p.t_release, p.t_end, p.residual_delay) == (0.5, 3.0, 3.5, 20.0, 5.0)
     assert p.reference_time("unload_start") == 3.0 and p.reference_time("release") == 3.5
@@ -179,7 +179,7 @@ def test_protocol_from_the_amplitude_table():
         Protocol(t_load_end=2.0, t_unload_start=1.0)
     with pytest.raises(ValueError, match="recovery_fraction"):
         Protocol(recovery_fraction=0.0)
-    assert Protocol.from_dict(SEED001.to_dict()) == SEED001
+    assert Protocol.from_dict(CREEP_PROTOCOL.to_dict()) == CREEP_PROTOCOL
 
 
 # -- the summary ------------------------------------------------------------------------------------
@@ -222,7 +222,7 @@ def test_fe_summary_per_sensor_metrics_and_units():
     assert s["cutbacks"] == 1
     assert s["wall_time"] == 12.5
     assert s["max_contact_force"] == pytest.approx(10.0)
-    assert s["protocol"] == SEED001.to_dict()
+    assert s["protocol"] == CREEP_PROTOCOL.to_dict()
     # every numeric key has its unit
     for k in ("recovery_time", "residual_LE22", "max_abs_U2", "peak_CPRESS", "t_ref", "wall_time", "t_release"):
         assert s["units"][k] == UNITS[k]

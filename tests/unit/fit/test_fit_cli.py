@@ -87,7 +87,7 @@ def test_material_bad_options_exit_2(tmp_path):
 
 def markers_csv(tmp_path: Path) -> Path:
     """Noise-free markers e3 and s3 of a 50 ms run of the seed reading case (in mm and ms)."""
-    case = fs.shipped_case("seed000_reading_4p6N_340gf")
+    case = fs.shipped_case("slide_reading_4p6N_340gf")
     case = case.model_copy(update={"integrator": case.integrator.model_copy(update={"duration": 0.05})})
     res = fs.run(case, check_stability=False)
     X = res.positions()
@@ -130,12 +130,12 @@ def test_lumped_bad_input_exit_2(tmp_path):
     fit_file = tmp_path / "fit.toml"
     fit_file.write_text('[markers]\nb = "e3"\n')
     for vary, ff, field in (("k_T", fit_file, "not in the fit file's [markers]"), ("k_Q", fit_file, "--vary")):
-        r = runner.invoke(app, ["fit", "lumped", "seed000_340gf", str(data), "--vary", vary, "--fit-file", str(ff),
+        r = runner.invoke(app, ["fit", "lumped", "slide_340gf", str(data), "--vary", vary, "--fit-file", str(ff),
                                 "--out", str(tmp_path / "out")])
         assert r.exit_code == 2, r.output
         assert field in one_line(r.stderr)
     fit_file.write_text('[markers]\na = "e3"\n[time]\noffset = "1 s"\n')
-    r = fs_cli("fit", "lumped", "seed000_340gf", str(data), "--vary", "k_T", "--fit-file", str(fit_file),
+    r = fs_cli("fit", "lumped", "slide_340gf", str(data), "--vary", "k_T", "--fit-file", str(fit_file),
                "--out", str(tmp_path / "out"))
     assert r.returncode == 2 and "at least two samples" in one_line(r.stderr)
     assert not (tmp_path / "out").exists()

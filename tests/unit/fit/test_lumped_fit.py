@@ -22,7 +22,7 @@ FRAME = {0: 0.1, 1: -0.05}  # [m] the camera frame's origin in the case frame
 
 
 def base_case():
-    c = fs.shipped_case("seed000_reading_4p6N_340gf")  # stick-slip, then stop after ~1.6 mm
+    c = fs.shipped_case("slide_reading_4p6N_340gf")  # stick-slip, then stop after ~1.6 mm
     return c.model_copy(update={"integrator": c.integrator.model_copy(update={"duration": 0.1})})
 
 

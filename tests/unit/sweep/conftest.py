@@ -3,7 +3,7 @@ import textwrap
 
 import pytest
 
-BASE = "seed000_reading_4p6N_340gf"
+BASE = "slide_reading_4p6N_340gf"
 # 5 ms of simulated time (50 steps), no stability estimate: a run costs a few milliseconds
 FAST = """
 [set]

@@ -198,7 +198,7 @@ def test_every_numeric_metric_has_a_unit(engine):
     import fingersim as fs
 
     if engine == "lumped":
-        c = fs.shipped_case("seed000_340gf")
+        c = fs.shipped_case("slide_340gf")
         c = c.model_copy(update={"integrator": c.integrator.model_copy(update={"duration": 0.005})})
     else:
         c = parse_case(tomllib.loads(FE_SHORT))

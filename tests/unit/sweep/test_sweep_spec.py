@@ -23,7 +23,7 @@ def test_grid_is_every_combination_first_field_slowest(sweep_file):
     for p in plan.points:  # the case is the base with these loads, and [set] applied
         assert p.case.loads[0].fx == p.inputs["loads[0].fx"] and p.case.loads[0].fy == p.inputs["loads[0].fy"]
         assert p.case.integrator.duration == pytest.approx(5e-3) and p.case.guards.stability == "off"
-        assert p.case.name == "seed000_reading_4p6N_340gf" and p.case_hash == case_hash(p.case)
+        assert p.case.name == "slide_reading_4p6N_340gf" and p.case_hash == case_hash(p.case)
     assert len({p.case_hash for p in plan.points}) == 6
     assert [f.column for f in plan.fields] == ["loads[0].fx [N]", "loads[0].fy [N]"]
     assert plan.points[0].given == {"loads[0].fx": "1 N", "loads[0].fy": "-0.980665 N"}
@@ -105,8 +105,8 @@ def test_run_name_template_names_each_case(sweep_file):
 def test_the_study_sweep_gives_the_six_shipped_cases():
     from fingersim.studies.skin_recovery import STUDIES
 
-    plan = load_sweep("seed001_study")
-    assert [p.case.name for p in plan.points] == STUDIES["seed001"]
+    plan = load_sweep("skin_recovery")
+    assert [p.case.name for p in plan.points] == STUDIES["skin_recovery"]
     for p in plan.points:
         shipped = fs.shipped_case(p.case.name).model_dump()
         mine = p.case.model_dump()
@@ -129,7 +129,7 @@ def test_base_path_is_relative_to_the_sweep_file(tmp_path):
 
 
 def test_a_case_object_as_base_from_python():
-    base = fs.shipped_case("seed000_340gf")
+    base = fs.shipped_case("slide_340gf")
     plan = parse_sweep({"base": base, "vary": {"contact.mu": [1.0, 2.0]}})
     assert [p.case.contact.mu for p in plan.points] == [1.0, 2.0]
 
@@ -168,7 +168,7 @@ BAD = [
 @pytest.mark.parametrize("body, field, says", BAD)
 def test_bad_sweep_files_are_one_line_errors_naming_the_field(tmp_path, body, field, says):
     p = tmp_path / "bad.toml"
-    p.write_text('base = "seed000_reading_4p6N_340gf"\n' + body)
+    p.write_text('base = "slide_reading_4p6N_340gf"\n' + body)
     with pytest.raises(CaseError) as e:
         load_sweep(p)
     msg = str(e.value)

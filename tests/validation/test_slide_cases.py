@@ -11,8 +11,8 @@ GF = 9.80665e-3
 M_TOTAL = 15 * 4.0e-3  # [kg]
 
 
-@pytest.mark.parametrize("name, F_N_gf, F_T", [("seed000_340gf", 340, 6.9), ("seed000_280gf", 280, 6.9),
-                                               ("seed000_reading_4p6N_280gf", 280, 4.6)])
+@pytest.mark.parametrize("name, F_N_gf, F_T", [("slide_340gf", 340, 6.9), ("slide_280gf", 280, 6.9),
+                                               ("slide_reading_4p6N_280gf", 280, 4.6)])
 def test_literal_loads_accelerate_as_momentum_balance_says(name, F_N_gf, F_T):
     s = fs.run(fs.shipped_case(name)).summary
     a = (F_T - 1.5 * F_N_gf * GF) / M_TOTAL
@@ -25,7 +25,7 @@ def test_literal_loads_accelerate_as_momentum_balance_says(name, F_N_gf, F_T):
 
 
 def test_reading_4p6N_340gf_stick_slips_then_stops():
-    s = fs.run(fs.shipped_case("seed000_reading_4p6N_340gf")).summary
+    s = fs.run(fs.shipped_case("slide_reading_4p6N_340gf")).summary
     assert s["r"] == pytest.approx(4.6 / (1.5 * 340 * GF))
     assert s["regime"] == "stick_slip_then_stop" and s["regime_settled"]
     assert s["stick_slip_episodes"] >= 1
@@ -36,7 +36,7 @@ def test_reading_4p6N_340gf_stick_slips_then_stops():
 
 
 def test_spring_drive_settles_to_the_drive_speed():
-    s = fs.run(fs.shipped_case("seed000_spring_drive_280gf")).summary
+    s = fs.run(fs.shipped_case("slide_spring_drive_280gf")).summary
     assert s["regime"] == "steady_sliding"
     assert s["final_velocity"] == pytest.approx(0.020, rel=1e-3)
 

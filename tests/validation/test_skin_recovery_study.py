@@ -20,8 +20,8 @@ INF = float("inf")
 
 @pytest.fixture(scope="module")
 def study(tmp_path_factory):
-    out = tmp_path_factory.mktemp("seed001")
-    r = CliRunner().invoke(app, ["study", "seed001", "--quick", "--out", str(out), "--no-figures"],
+    out = tmp_path_factory.mktemp("skin_recovery")
+    r = CliRunner().invoke(app, ["study", "skin_recovery", "--quick", "--out", str(out), "--no-figures"],
                            env={"COLUMNS": "200"})
     assert r.exit_code == 0, r.output
     return out, r.output, read_csv(out / "study.csv")
@@ -39,7 +39,7 @@ def _t(v):
 def test_table_has_one_row_per_case_and_every_run_is_written(study):
     out, output, rows = study
     assert len(rows) == 6
-    assert sorted(r["case"] for r in rows) == sorted(STUDIES["seed001"])
+    assert sorted(r["case"] for r in rows) == sorted(STUDIES["skin_recovery"])
     assert all(r["status"] == "ok" and r["sensor"] == "surface" for r in rows)
     assert (out / "study.png").read_bytes()[:4] == b"\x89PNG"
     header = (out / "study.csv").read_text().splitlines()[0]
@@ -53,7 +53,7 @@ def test_table_has_one_row_per_case_and_every_run_is_written(study):
     import pandas as pd
 
     t = pd.read_parquet(out / "results.parquet")
-    assert sorted(t["case"]) == sorted(STUDIES["seed001"]) and (t["status"] == "ok").all()
+    assert sorted(t["case"]) == sorted(STUDIES["skin_recovery"]) and (t["status"] == "ok").all()
     assert sorted(set(t["geometry.skin_thickness [m]"])) == [0.001, 0.003, 0.005]
     assert set(t["material.name"]) == {SILICONE, POLYURETHANE}
     # the printed table carries the seed's findings and a verdict on each of them
