@@ -35,7 +35,7 @@ from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
-from fingersim.case.fe import phases
+from fingersim.case.fe import FECase, phases
 
 READINGS = ("unload_start", "release")
 ROUND_OFF = 1e-9  # [-] a strain this small against the run's peak is zero (an elastic skin's at release)  # the two readings of the recovery reference instant
@@ -65,16 +65,22 @@ UNITS = {
 # the protocol
 # ---------------------------------------------------------------------------------------------
 
+_DEFAULT = FECase()  # the FE case schema's defaults: the artificial-skin paper's creep protocol
+_PHASES = _DEFAULT.plate.phases()
+
+
 @dataclass(frozen=True)
 class Protocol:
-    """The times of the load protocol [s] and the recovery criterion (defaults: the seed's)."""
+    """The times of the load protocol [s] and the recovery criterion. Defaults: those of the FE
+    case schema (:mod:`fingersim.case.fe`, the creep protocol of Cabibihan, Abu Basha &
+    Sadasivuni 2016), read off it, so that they live in one place."""
 
-    t_load_end: float = 1.0  # [s] the force reaches its peak
-    t_unload_start: float = 6.0  # [s] unloading starts
-    t_release: float = 7.0  # [s] the force is back to zero
-    t_end: float = 17.0  # [s] end of the free recovery
-    residual_delay: float = 10.0  # [s] residual strain read this long after release
-    recovery_fraction: float = 0.1  # [-] recovered: |LE22| below this fraction of the reference
+    t_load_end: float = _PHASES.t_load_end  # [s] the force reaches its peak
+    t_unload_start: float = _PHASES.t_unload_start  # [s] unloading starts
+    t_release: float = _PHASES.t_release  # [s] the force is back to zero
+    t_end: float = _DEFAULT.procedure.duration  # [s] end of the free recovery
+    residual_delay: float = 10.0  # [s] residual strain read this long after release (the paper's 10 s)
+    recovery_fraction: float = _DEFAULT.recovery.fraction  # [-] recovered: |LE22| below this x the reference
 
     def __post_init__(self):
         for f in fields(self):
@@ -106,7 +112,7 @@ class Protocol:
 
     @classmethod
     def from_amplitude(cls, times: Sequence[float], values: Sequence[float], *, t_end: float | None = None,
-                       residual_delay: float = 10.0, recovery_fraction: float = 0.1,
+                       residual_delay: float = 10.0, recovery_fraction: float = _DEFAULT.recovery.fraction,
                        t_release: float | None = None) -> "Protocol":
         """From a load amplitude table (times [s], amplitudes): its phases
         (:func:`fingersim.case.fe.phases`: the first time at the peak, the last time at the peak,

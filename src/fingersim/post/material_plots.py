@@ -34,14 +34,16 @@ from pathlib import Path
 
 import numpy as np
 
+from fingersim.case.fe import FECase
 from fingersim.materials import Ogden, Prony, load_material_info, uniaxial_nominal_stress
 from fingersim.materials.homogeneous import creep_history
 from fingersim.post.fe_metrics import CREEP_PROTOCOL, Protocol, recoveries, residual_LE22, value_at
 from fingersim.post.figures import pyplot as _plt, save_png as _save
 
 MPa = 1e6
-PROTOCOL_TIMES = (0.0, 1.0, 6.0, 7.0, 17.0)  # [s] the seed's load breakpoints
-PROTOCOL_SHAPE = (0.0, 1.0, 1.0, 0.0, 0.0)  # [-] amplitude at those times
+_PLATE = FECase().plate  # the FE case schema's default table: the artificial-skin paper's creep protocol
+PROTOCOL_TIMES = tuple(_PLATE.time)  # [s] its breakpoints
+PROTOCOL_SHAPE = tuple(a / max(_PLATE.amplitude) for a in _PLATE.amplitude)  # [-] its shape, peak 1
 DEFAULT_STRESS = -0.2 * MPa  # [Pa] peak nominal stress of the creep test (compression)
 
 
