@@ -25,9 +25,9 @@ _API = ("load_case", "shipped_case", "shipped_cases", "check", "run", "write")
 
 
 def __getattr__(name: str):
-    # The API pulls in numba and the engines; import it on first use so that
-    # `import fingersim` (and the CLI's --help) stays fast.
     if name in _API:
+        # lazy: the API pulls in numba, scipy and the engines (`import fingersim.api` 1.6-1.8 s,
+        # measured on the 2-core machine); `import fingersim` and the CLI's --help stay quick
         from fingersim import api
 
         return getattr(api, name)

@@ -79,8 +79,6 @@ def classify(model: LumpedModel, traj: Trajectory, *, window: float, velocity_to
 def load_ratio(model: LumpedModel, t: float) -> dict:
     """F_T, F_N and r = F_T / (mu F_N) from the applied forces at time t (tangential/normal to
     the plane). Spring-driven loads depend on the motion and are left out of F_T and F_N."""
-    from fingersim.model.lumped import amplitude
-
     f = np.zeros(2)
     for L in model.loads:
         if not L.label.startswith("spring_"):

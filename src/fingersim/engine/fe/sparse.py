@@ -253,7 +253,7 @@ class _Pardiso:
     reuses_analysis = True
 
     def __init__(self):
-        import pymklpardiso  # noqa: PLC0415  (MKL: imported only when selected)
+        import pymklpardiso  # noqa: PLC0415  # lazy: an optional backend (MKL, 70 MB): imported only when selected
 
         self._pm = pymklpardiso
         self._s = None
