@@ -20,8 +20,10 @@ it on another worker.
 """
 from __future__ import annotations
 
+import errno
 import fcntl
 import logging
+import os
 import shutil
 import time
 from dataclasses import dataclass, field
@@ -124,26 +126,23 @@ def run_sweep(plan: SweepPlan, out: str | Path, *, scheduler: str | None = None,
 
     t0 = time.perf_counter()
     out = Path(out).resolve()
-    if out.exists() and not out.is_dir():
-        raise CaseError("--out", str(out), "a directory (this is a file)")
-    records = completed_records(plan, out, retry_failed)
-    reused = len(records)
-    todo = [p for p in plan.points if p.index not in records]
-    existed = out.exists()
-    executor = None
-    if todo:
-        try:
-            executor = open_executor(scheduler=scheduler, workers=workers, client=client, out=out)
-        except CaseError:
-            if not existed and out.is_dir() and not any(out.iterdir()):
-                out.rmdir()
-            raise
+    check_out(out)
+    made = _make_dirs(out)
     try:
-        out.mkdir(parents=True, exist_ok=True)
         lock = _lock(out)
-    except (CaseError, OSError):
-        if executor is not None:
-            executor.close()
+    except BaseException:
+        _unmake(out, made)
+        raise
+    executor = None
+    try:
+        records = completed_records(plan, out, retry_failed)
+        reused = len(records)
+        todo = [p for p in plan.points if p.index not in records]
+        if todo:
+            executor = open_executor(scheduler=scheduler, workers=workers, client=client, out=out)
+    except BaseException:  # a bad --scheduler, or Ctrl-C while the cluster starts: nothing was run
+        _unlock(lock)
+        _unmake(out, made)
         raise
     description = executor.description if executor is not None else "nothing to run"
     counts = {"ok": 0, "failed": 0}
@@ -205,21 +204,69 @@ def run_sweep(plan: SweepPlan, out: str | Path, *, scheduler: str | None = None,
     return result
 
 
-def _lock(out: Path):
-    fh = open(out / LOCK, "a+")
+def check_out(out: Path) -> None:
+    """``out`` can hold a sweep: a directory (or nothing yet) whose ``runs/`` is a directory of
+    its own. A symbolic link planted at ``runs`` would make the workers write, and an overwrite
+    delete, wherever it points: refused. Raises CaseError on ``--out``."""
+    if out.exists() and not out.is_dir():
+        raise CaseError("--out", str(out), "a directory (this is a file)")
+    runs = out / RUNS
+    if runs.is_symlink():
+        raise CaseError("--out", str(out), f"its {RUNS} is a symbolic link; a sweep writes its runs into a "
+                        f"directory of its own: remove the link, or choose another --out")
+    if runs.exists() and not runs.is_dir():
+        raise CaseError("--out", str(out), f"its {RUNS} is a file, not the directory of a sweep's runs")
+
+
+def _make_dirs(out: Path) -> list[Path]:
+    """Create ``out`` (and its missing parents); return the directories created, outermost first."""
+    missing = []
+    p = out
+    while not p.exists() and not p.is_symlink() and p != p.parent:
+        missing.append(p)
+        p = p.parent
     try:
-        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise CaseError("--out", str(out), f"cannot be created ({err.strerror or err})") from None
+    return missing[::-1]
+
+
+def _unmake(out: Path, made: list[Path]) -> None:
+    """Undo :func:`_make_dirs` for a sweep that stopped before any run: remove what it created."""
+    if not made:
+        return
+    (out / LOCK).unlink(missing_ok=True)
+    for d in reversed(made):
+        try:
+            d.rmdir()
+        except OSError:  # not empty: something else was put there meanwhile
+            return
+
+
+def _lock(out: Path) -> int:
+    """Take ``out/.sweep.lock`` (one sweep at a time per directory). The file is opened without
+    following a symbolic link: a planted link must not create or truncate what it points to."""
+    try:
+        fd = os.open(out / LOCK, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, 0o666)
+    except OSError as err:
+        if err.errno == errno.ELOOP:
+            raise CaseError("--out", str(out), f"its {LOCK} is a symbolic link, not the sweep's lock file: "
+                            "remove it") from None
+        raise CaseError("--out", str(out), f"cannot be written ({err.strerror or err})") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:
-        fh.close()
+        os.close(fd)
         raise CaseError("--out", str(out), "another sweep is running in this directory") from None
-    return fh
+    return fd
 
 
-def _unlock(fh) -> None:
+def _unlock(fd: int) -> None:
     try:
-        fcntl.flock(fh, fcntl.LOCK_UN)
+        fcntl.flock(fd, fcntl.LOCK_UN)
     finally:
-        fh.close()
+        os.close(fd)
 
 
 def _remove_temporaries(root: Path) -> None:
@@ -227,5 +274,9 @@ def _remove_temporaries(root: Path) -> None:
     if not root.is_dir():
         return
     for d in root.iterdir():
-        if d.name.startswith(TMP_PREFIX) and d.is_dir():
+        if not d.name.startswith(TMP_PREFIX):
+            continue
+        if d.is_symlink():  # not one of ours: the link goes, never what it points to
+            d.unlink()
+        elif d.is_dir():
             shutil.rmtree(d, ignore_errors=True)

@@ -81,9 +81,17 @@ def worker_name() -> str:
 
 
 def read_marker(run_dir: Path, case_hash: str | None = None) -> dict | None:
-    """The marker's record if ``run_dir`` is complete (and holds ``case_hash``), else None."""
+    """The marker's record if ``run_dir`` is complete (and holds ``case_hash``), else None.
+
+    A sweep makes its run directories and markers itself: a run directory or a marker that is
+    a symbolic link is not one of them, so it is not complete (and is never read through)."""
+    run_dir = Path(run_dir)
     try:
-        rec = json.loads((Path(run_dir) / MARKER).read_text(encoding="utf-8"))
+        if run_dir.is_symlink():
+            return None
+        fd = os.open(run_dir / MARKER, os.O_RDONLY | os.O_NOFOLLOW | os.O_CLOEXEC)
+        with os.fdopen(fd, encoding="utf-8") as fh:
+            rec = json.loads(fh.read())
     except (OSError, ValueError):
         return None
     if not isinstance(rec, dict) or rec.get("status") not in ("ok", "failed"):
@@ -203,7 +211,14 @@ def _json_default(obj):
 
 def _commit(tmp: Path, final: Path, record: dict) -> dict:
     """Rename the finished directory into place. If another attempt of the same run got there
-    first, keep the better of the two (ok over failed) and return what is on disk."""
+    first, keep the better of the two (ok over failed) and return what is on disk.
+
+    Whatever is in the run's place and is not a directory (a symbolic link, a file) was not made
+    by a sweep: it is removed itself (a link, never what it points to) and the run takes its place."""
+    if final.is_symlink() or (final.exists() and not final.is_dir()):
+        log.warning("%s is not a run directory (a %s): removing it", final,
+                    "symbolic link" if final.is_symlink() else "file")
+        final.unlink()
     try:
         os.rename(tmp, final)
         return record
@@ -213,6 +228,7 @@ def _commit(tmp: Path, final: Path, record: dict) -> dict:
     if existing is not None and (existing["status"] == "ok" or record["status"] != "ok"):
         shutil.rmtree(tmp, ignore_errors=True)
         return existing
-    shutil.rmtree(final, ignore_errors=True)  # incomplete, or a failure this attempt has fixed
+    if not final.is_symlink():  # rmtree never follows a link, and neither does this
+        shutil.rmtree(final, ignore_errors=True)  # incomplete, or a failure this attempt has fixed
     os.rename(tmp, final)
     return record
