@@ -5,9 +5,12 @@ Exit codes: 0 success, 1 numerical failure (the last good state is written), 2 b
 from __future__ import annotations
 
 import logging
+import signal
 import sys
+import threading
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Optional
+from typing import Iterator, Optional
 
 import typer
 from rich.console import Console
@@ -175,8 +178,17 @@ def map_(case: str = typer.Argument("seed000_340gf", help="base case (its first 
          workers: Optional[int] = typer.Option(
              None, "--workers", "-w", help="local worker processes (default: one per core); 0: in this process, no Dask")) -> None:
     """The regime map over F_N x F_T (or F_N x r): a figure and a table; a sweep, one run per point."""
+    with _sweep_command() as cmd:
+        _map(cmd, case, fn, ft, r, n, duration, out, scheduler, workers)
+
+
+def _map(cmd, case, fn, ft, r, n, duration, out, scheduler, workers) -> None:
+    # lazy: numpy and the sweep machinery (distributed, pandas, pyarrow): `python -c 'import
+    # fingersim.sweep'` takes 1.0-1.5 s, `fingersim --help` 0.2-0.3 s (2-core machine); imported
+    # here, inside the Ctrl-C handling and before any run
     import numpy as np
 
+    import fingersim.sweep  # noqa: F401
     from fingersim.post.regime_map import bone_load_index, map_sweep, plot_map, points_of, write_map_table
     from fingersim.units import parse_quantity
 
@@ -214,6 +226,7 @@ def map_(case: str = typer.Argument("seed000_340gf", help="base case (its first 
         _fail_input(err)
     res = _run_sweep_with_bar(plan, out, "regime map", scheduler=scheduler, workers=workers,
                               check_stability=lambda i: i == 0)
+    cmd.finished(out)
     points_all = points_of(plan, res.records, mu)
     write_map_table(points_all, out / "regime_map.csv")
     yaxis = "r" if r else "F_T"
@@ -235,6 +248,15 @@ def _quiet_dask() -> None:
         logging.getLogger(name).setLevel(logging.ERROR)
 
 
+def _hush_dask() -> None:
+    """Nothing below CRITICAL from Dask, tornado and asyncio (each logger that has its own level
+    too: Dask's logging configuration gives ``tornado.application`` one)."""
+    prefixes = ("distributed", "tornado", "asyncio")
+    for name in [*prefixes, *list(logging.root.manager.loggerDict)]:
+        if name.split(".")[0] in prefixes:
+            logging.getLogger(name).setLevel(logging.CRITICAL)
+
+
 def _sweep_progress(console: Console | None = None) -> Progress:
     """A sweep's bar: runs done of the total, failed, left, elapsed time and ETA."""
     from rich.progress import MofNCompleteColumn
@@ -247,45 +269,83 @@ def _sweep_progress(console: Console | None = None) -> Progress:
 
 
 def _run_sweep_with_bar(plan, out: Path, label: str, **kwargs):
-    """run_sweep with the progress bar; Ctrl-C prints what finished and exits 130."""
+    """run_sweep with the progress bar."""
+    # lazy: the sweep machinery (`import fingersim.sweep` 1.0-1.5 s, `fingersim --help` 0.2-0.3 s);
+    # every sweep command has imported it at its start, inside the Ctrl-C handling: a lookup here
     from fingersim.sweep import run_sweep
 
     return _with_sweep_bar(label, len(plan.points), out, lambda cb: run_sweep(plan, out, progress=cb, **kwargs))
 
 
 def _with_sweep_bar(label: str, total: int, out: Path, job):
-    """``job(progress)`` under a sweep's progress bar; a bad --scheduler/--out exits 2, Ctrl-C
-    prints what finished and exits 130."""
-    from fingersim.sweep import SweepInterrupted
-
+    """``job(progress)`` under a sweep's progress bar; a bad --scheduler/--out exits 2 (Ctrl-C:
+    :func:`_sweep_command`)."""
     _quiet_dask()
-    with _sweep_progress() as prog:
-        task = prog.add_task(label, total=total, failed=0, left=total)
-        started = []
+    try:
+        with _sweep_progress() as prog:
+            task = prog.add_task(label, total=total, failed=0, left=total)
+            started = []
 
-        def cb(p):
-            if not started:  # runs complete from an earlier sweep: done, but not a speed sample
-                prog.reset(task, total=p.total, completed=p.done, failed=p.failed, left=p.left)
-                started.append(True)
-            else:
-                prog.update(task, completed=p.done, failed=p.failed, left=p.left)
+            def cb(p):
+                if not started:  # runs complete from an earlier sweep: done, but not a speed sample
+                    prog.reset(task, total=p.total, completed=p.done, failed=p.failed, left=p.left)
+                    started.append(True)
+                else:
+                    prog.update(task, completed=p.done, failed=p.failed, left=p.left)
 
-        try:
             return job(cb)
-        except CaseError as err:
-            prog.stop()
-            _fail_input(err)
-        except SweepInterrupted as stop:
-            prog.stop()
-            r = stop.result
-            err_console.print(f"[yellow]interrupted:[/] {len(r.records)} of {total} runs finished and "
-                              f"are in {out}/results.csv; run the same command again to do the rest",
-                              highlight=False, soft_wrap=True)
-            raise typer.Exit(130)
-        except KeyboardInterrupt:  # before the first run was sent (e.g. while the cluster started)
-            prog.stop()
-            err_console.print("[yellow]interrupted[/] before any run started", highlight=False)
-            raise typer.Exit(130)
+    except CaseError as err:
+        _fail_input(err)
+
+
+class _SweepCommand:
+    """What :func:`_sweep_command` knows of the command it covers."""
+
+    def __init__(self) -> None:
+        self.out: Path | None = None  # set once the sweep has finished and its table is written
+
+    def finished(self, out: Path) -> None:
+        self.out = out
+
+
+@contextmanager
+def _sweep_command() -> Iterator[_SweepCommand]:
+    """The whole of a sweep command (reading the file, starting the cluster, the runs, the table,
+    the figures) under one Ctrl-C handling: exit 130 and one line, never a traceback.
+
+    The first SIGINT raises KeyboardInterrupt wherever it lands; any later one is ignored, so
+    that the sweep's clean-up (stopping the cluster, writing the table) runs to its end. The
+    command imports what the sweep needs first thing, inside this handling: a Ctrl-C during
+    those imports ends the command before anything ran, and none is left half done for the
+    clean-up to meet."""
+    cmd = _SweepCommand()
+    fired: list[int] = []
+
+    def on_sigint(signum, frame):
+        if not fired:
+            fired.append(signum)
+            _hush_dask()  # a cluster stopped mid-run complains, in tracebacks
+            raise KeyboardInterrupt
+
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, on_sigint) if main else None
+    try:
+        yield cmd
+    except KeyboardInterrupt as stop:
+        result = getattr(stop, "result", None)  # a SweepInterrupted: the table of what finished is written
+        if result is not None:
+            msg = (f"[yellow]interrupted:[/] {len(result.records)} of {len(result.plan.points)} runs finished "
+                   f"and are in {escape(str(result.out))}/results.csv; run the same command again to do the rest")
+        elif cmd.out is not None:
+            msg = (f"[yellow]interrupted[/] after the sweep had finished: its table is in "
+                   f"{escape(str(cmd.out))}/results.csv")
+        else:
+            msg = "[yellow]interrupted[/] before any run started"
+        err_console.print(msg, highlight=False, soft_wrap=True)
+        raise typer.Exit(130)
+    finally:
+        if main and not fired:  # once fired, the handler stays: the process is on its way out
+            signal.signal(signal.SIGINT, previous if previous is not None else signal.default_int_handler)
 
 
 def _report_sweep(res, out: Path, max_failures: int = 5) -> None:
@@ -317,7 +377,16 @@ def sweep_(sweep_file: str = typer.Argument(..., help="sweep file (.toml) or the
     Rerunning the same sweep does only the runs that are not complete. Exit codes: 0 the sweep
     finished (failed runs are rows of the table), 2 bad input, 130 interrupted.
     """
+    with _sweep_command() as cmd:
+        _sweep(cmd, sweep_file, scheduler, workers, out, plot, metric, run_figures, retry_failed)
+
+
+def _sweep(cmd, sweep_file, scheduler, workers, out, plot, metric, run_figures, retry_failed) -> None:
+    # lazy: the sweep machinery (distributed, pandas, pyarrow): `python -c 'import fingersim.sweep'`
+    # takes 1.0-1.5 s, `fingersim --help` 0.2-0.3 s (2-core machine); imported here, inside the
+    # Ctrl-C handling and before any run
     from fingersim.sweep import load_sweep
+    from fingersim.sweep.plots import sweep_figures
 
     try:
         plan = load_sweep(sweep_file)
@@ -331,11 +400,10 @@ def sweep_(sweep_file: str = typer.Argument(..., help="sweep file (.toml) or the
     out = out or Path("results") / plan.name
     res = _run_sweep_with_bar(plan, out, plan.name, scheduler=scheduler, workers=workers,
                               figures=run_figures, retry_failed=retry_failed)
+    cmd.finished(out)
     _report_sweep(res, out)
     typer.echo(f"wrote {out}/ (results.parquet, results.csv, sweep.json, runs/<case hash>/ per run)")
     if plot:
-        from fingersim.sweep.plots import sweep_figures
-
         try:
             paths = sweep_figures(res.table, plan, out, metric=metric)
         except CaseError as err:
@@ -432,6 +500,15 @@ def study(name: str = typer.Argument(..., help="the study: seed001"),
           workers: Optional[int] = typer.Option(
               None, "--workers", "-w", help="local worker processes (default: one per core); 0: in this process, no Dask")) -> None:
     """Run a study (a sweep of shipped cases); write study.csv, study.png, the sweep's table and each run's directory."""
+    with _sweep_command() as cmd:
+        _study(cmd, name, out, quick, figures, scheduler, workers)
+
+
+def _study(cmd, name, out, quick, figures, scheduler, workers) -> None:
+    # lazy: the sweep machinery (distributed, pandas, pyarrow): `python -c 'import fingersim.sweep'`
+    # takes 1.0-1.5 s, `fingersim --help` 0.2-0.3 s (2-core machine); imported here, inside the
+    # Ctrl-C handling and before any run
+    import fingersim.sweep  # noqa: F401
     from fingersim.post.study import run_study, study_plan
 
     try:
@@ -445,6 +522,7 @@ def study(name: str = typer.Argument(..., help="the study: seed001"),
     res = _with_sweep_bar(name, len(plan.points), out,
                           lambda cb: run_study(name, out, quick=quick, figures=figures, progress=cb,
                                                scheduler=scheduler, workers=workers))
+    cmd.finished(out)
     for line in res.lines:
         typer.echo(line)
     typer.echo(f"wrote {out}/ (study.csv, study_sensors.csv, study.png, study.txt, results.csv, runs/<case hash>/)")

@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -136,37 +137,109 @@ def test_killing_a_worker_mid_sweep_loses_no_run_and_runs_none_twice(sweep_file,
     same_results(t, reference(plan, tmp_path))
 
 
+def group_alive(pgid: int) -> list[int]:
+    """The live (not zombie) processes of process group ``pgid``."""
+    alive = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[2]) == pgid and fields[0] != "Z":
+            alive.append(int(stat.parent.name))
+    return alive
+
+
+def wait_until(condition, timeout: float, proc=None, what: str = "") -> None:
+    """Poll ``condition`` until it holds; generous ``timeout`` [s] for a slow, loaded machine."""
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if proc is not None and proc.poll() is not None:
+            raise AssertionError(f"the sweep ended before {what}: {proc.communicate()}")
+        assert time.monotonic() < deadline, f"not within {timeout:g} s: {what}"
+        time.sleep(0.01)
+
+
+def start_sweep(path, out):
+    # Ctrl-C in a terminal sends SIGINT to the foreground process group: the CLI and its workers
+    return subprocess.Popen([sys.executable, "-m", "fingersim.cli", "sweep", str(path), "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+
+
+def interrupted_cleanly(proc, stderr: str) -> None:
+    """Exit 130, one line on stderr saying so, no traceback, and no process of the sweep left."""
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr and "Error" not in stderr, stderr
+    lines = [ln for ln in stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("interrupted"), stderr
+    wait_until(lambda: not group_alive(proc.pid), 60, what="the workers to stop")
+
+
+def markers_on_disk(runs):
+    return {d.parent.name: (d.stat().st_mtime_ns, d.read_text()) for d in runs.glob(f"*/{MARKER}")}
+
+
 def test_ctrl_c_then_rerun_does_only_what_is_missing(sweep_file, tmp_path):
     path = sweep_file(LONGER)
     out = tmp_path / "out"
     runs = out / "runs"
-    # Ctrl-C in a terminal sends SIGINT to the foreground process group: the CLI and its workers
-    proc = subprocess.Popen([sys.executable, "-m", "fingersim.cli", "sweep", str(path), "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
-    deadline = time.monotonic() + 60
-    while len(list(runs.glob(f"*/{MARKER}"))) < 3:
-        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
-        time.sleep(0.02)
+    proc = start_sweep(path, out)
+    # SIGINT once a run is complete: the cluster is up and the runs are under way (a cold numba
+    # cache compiles the kernels first, ~15 s; a loaded machine is slower still)
+    wait_until(lambda: len(list(runs.glob(f"*/{MARKER}"))) >= 1, 300, proc, "the first run was complete")
     os.killpg(proc.pid, signal.SIGINT)
-    stdout, stderr = proc.communicate(timeout=60)
-    assert proc.returncode == 130, stderr
+    stdout, stderr = proc.communicate(timeout=300)
+    interrupted_cleanly(proc, stderr)
     assert "interrupted:" in stderr and "run the same command again" in stderr
-    t = read_table(out)
+    t = read_table(out)  # whole, whatever the moment the interrupt came
     on_disk = {d.parent.name: json.loads(d.read_text()) for d in runs.glob(f"*/{MARKER}")}
     # the table holds the runs whose results reached the sweep; a run a worker finished in the
     # last instant is complete on disk but not in the table: the rerun takes it from its marker
-    assert len(t) <= len(on_disk) < 16 and len(on_disk) >= 3
+    assert len(t) <= len(on_disk) < 16 and len(on_disk) >= 1
     for _, row in t.iterrows():  # every row is a complete run directory with the same outcome
         assert on_disk[row["case_hash"][:16]]["status"] == row["status"] == "ok"
     assert json.loads((out / "sweep.json").read_text())["state"] == "interrupted"
-    before = {d.parent.name: (d.stat().st_mtime_ns, d.read_text()) for d in runs.glob(f"*/{MARKER}")}
+    assert not list(runs.glob(".tmp-*"))
+    before = markers_on_disk(runs)
 
-    r = fingersim("sweep", path, "--out", out)
+    r = fingersim("sweep", path, "--out", out, timeout=600)
     assert r.returncode == 0, r.stderr
     assert f"{16 - len(before)} run now, {len(before)} complete from an earlier sweep" in r.stdout
-    after = {d.parent.name: (d.stat().st_mtime_ns, d.read_text()) for d in runs.glob(f"*/{MARKER}")}
+    after = markers_on_disk(runs)
     assert {k: after[k] for k in before} == before  # no complete run was done twice
     t = read_table(out)
     assert list(t["run [-]"]) == list(range(16)) and (t["status"] == "ok").all()
     assert t["reused"].sum() == len(before) and len(after) == 16
     assert not list(runs.glob(".tmp-*"))
+
+
+def test_ctrl_c_while_the_cluster_starts(sweep_file, tmp_path):
+    """The lock is taken just before the cluster starts: SIGINT then lands while the workers
+    start (or, on a fast machine, in the first runs); either way no traceback, from the CLI or
+    from a worker, and nothing left running."""
+    out = tmp_path / "out"
+    proc = start_sweep(sweep_file(LONGER), out)
+    wait_until(lambda: (out / ".sweep.lock").exists(), 300, proc, "the lock was taken")
+    os.killpg(proc.pid, signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=300)
+    interrupted_cleanly(proc, stderr)
+    if (out / "results.parquet").exists():
+        read_table(out)  # whole
+
+
+def test_ctrl_c_twice(sweep_file, tmp_path):
+    """Impatient users press Ctrl-C again while the sweep stops: the second one is ignored, the
+    table is written all the same."""
+    out = tmp_path / "out"
+    runs = out / "runs"
+    proc = start_sweep(sweep_file(LONGER), out)
+    wait_until(lambda: len(list(runs.glob(f"*/{MARKER}"))) >= 1, 300, proc, "the first run was complete")
+    os.killpg(proc.pid, signal.SIGINT)
+    time.sleep(0.05)  # not a timing assumption: the second SIGINT may land anywhere in the stop
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=300)
+    interrupted_cleanly(proc, stderr)
+    t = read_table(out)
+    assert set(h[:16] for h in t["case_hash"]) <= set(markers_on_disk(runs))
+    assert json.loads((out / "sweep.json").read_text())["state"] == "interrupted"

@@ -11,7 +11,9 @@ from distributed.diagnostics.plugin import WorkerPlugin
 class IgnoreInterrupt(WorkerPlugin):
     """Ctrl-C in a terminal reaches the whole process group. It is the sweep's to handle (it
     writes the table and stops the cluster); a local worker ignores it instead of dying with a
-    traceback, and is stopped by its nanny when the sweep closes the cluster."""
+    traceback, and is stopped by its nanny when the sweep closes the cluster. (The local workers
+    are started with SIGINT blocked already, see :func:`fingersim.sweep.cluster.local_cluster`,
+    when Dask's threads are started with them; this is the second line, for the others.)"""
 
     name = "fingersim-ignore-interrupt"
 

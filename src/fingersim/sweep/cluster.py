@@ -20,12 +20,19 @@ from __future__ import annotations
 import logging
 import os
 import secrets
+import signal
 import socket
+import threading
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator, Sequence
 from urllib.parse import urlparse
 
+from distributed import Client, LocalCluster, as_completed
+
+from fingersim import __version__
 from fingersim.errors import CaseError
+from fingersim.sweep._plugins import IgnoreInterrupt
 from fingersim.sweep.task import RunSpec, execute, run_dir_name
 
 log = logging.getLogger(__name__)
@@ -81,20 +88,20 @@ class DaskExecutor(Executor):
         return len(self.client.scheduler_info().get("workers", {})) or 1
 
     def run(self, tasks, root, figures):
-        from distributed import as_completed
-
         token = secrets.token_hex(3)
         keys = [f"fingersim-run-{index}-{run_dir_name(spec.case_hash)}-{token}" for index, spec in tasks]
         submitted = self.client.map(execute, [spec for _, spec in tasks], root=root, figures=figures,
                                     key=keys, pure=False)
         futures = {f: index for f, (index, _) in zip(submitted, tasks)}
         try:
-            for f in as_completed(list(futures)):
+            # the results come with the futures, fetched on Dask's event loop: no call here waits
+            # on that loop (Future.result does), which Ctrl-C could interrupt half way
+            for f, result in as_completed(list(futures), with_results=True, raise_errors=False):
                 index = futures.pop(f)
                 if f.status == "finished":
-                    rec = f.result()
+                    rec = result
                 else:  # the task itself never raises: this is the cluster (e.g. KilledWorker)
-                    exc = f.exception()
+                    exc = result[1] if isinstance(result, tuple) else result  # (type, error, traceback)
                     rec = {"status": "failed", "failure": "internal", "metrics": {}, "worker": "",
                            "error": f"{type(exc).__name__}: {exc}", "engine_time": None,
                            "write_time": None, "wall_time": None}
@@ -147,20 +154,56 @@ def _describe(client, address: str) -> str:
 
 def local_cluster(n: int) -> DaskExecutor:
     """A ``LocalCluster`` of ``n`` worker processes, one thread each."""
-    from distributed import Client, LocalCluster
-
     threads = max(1, local_cores() // n)
     env = {"NUMBA_NUM_THREADS": str(threads),
            # the worker's statistical profiler samples every thread's stack every 10 ms, for a
            # dashboard we do not start; it takes the GIL from the runs (about 15 % of a lumped run)
            "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": "False"}
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=logging.ERROR, env=env)
-    client = Client(cluster)
-    from fingersim.sweep._plugins import IgnoreInterrupt
-
-    client.register_plugin(IgnoreInterrupt())
+    cluster = client = None
+    try:
+        with _interrupt_deferred():
+            # silence_logs: the workers' own log lines go nowhere. They share this process's
+            # terminal; what matters of a run is its record, and the rest (e.g. a heartbeat
+            # that finds the scheduler gone while the cluster stops) is Dask's business
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                                   silence_logs=logging.CRITICAL, env=env)
+        client = Client(cluster)
+        client.register_plugin(IgnoreInterrupt())
+    except BaseException:  # e.g. Ctrl-C while the workers started: stop what did start
+        if client is not None:
+            client.close(timeout=10)
+        if cluster is not None:
+            cluster.close(timeout=10)
+        raise
     return DaskExecutor(client, cluster, description=f"local cluster of {n} worker process{'es' if n > 1 else ''}")
+
+
+@contextmanager
+def _interrupt_deferred():
+    """Ctrl-C while a local cluster starts is acted on once it has started.
+
+    In a terminal Ctrl-C sends SIGINT to the whole process group, the worker processes
+    included; a worker that gets it while it starts dies with a traceback, and so does the
+    cluster being started in this process. So, while the cluster starts, SIGINT is blocked in
+    this thread: the threads Dask starts here inherit the block, and so do the worker processes
+    they start (a process's signal mask survives fork and exec), which therefore never see
+    SIGINT (they are stopped by their nannies). A SIGINT to this process meanwhile is held
+    and handed to the previous handler afterwards (the caller's KeyboardInterrupt)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: held.append(signum))
+    if previous is None:  # a handler not set from Python: the usual one is the nearest
+        previous = signal.default_int_handler
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)  # a SIGINT held by the mask arrives now
+        signal.signal(signal.SIGINT, previous)
+        if held:
+            signal.raise_signal(signal.SIGINT)  # to the previous handler
 
 
 def parse_address(address: str) -> tuple[str, int]:
@@ -185,8 +228,6 @@ def connect(address: str, timeout: float = CONNECT_TIMEOUT):
         socket.create_connection((host, port), timeout=min(timeout, 5.0)).close()
     except OSError as err:
         raise CaseError("--scheduler", address, f"cannot be reached ({err.strerror or err})") from None
-    from distributed import Client
-
     try:
         client = Client(address, timeout=timeout)
     except (OSError, TimeoutError) as err:
@@ -201,14 +242,10 @@ def connect(address: str, timeout: float = CONNECT_TIMEOUT):
 
 def _worker_check(probe: str | None) -> dict:
     """Run on every worker: its fingersim version, and whether it sees the probe file."""
-    from fingersim import __version__
-
     return {"version": __version__, "sees_out": probe is None or os.path.exists(probe)}
 
 
 def _preflight(client, out: Path | None, where: str) -> None:
-    from fingersim import __version__
-
     probe = None
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)

@@ -32,7 +32,9 @@ from typing import Callable
 
 from fingersim.errors import CaseError
 from fingersim.results.io import write_json
+from fingersim.sweep.cluster import open_executor
 from fingersim.sweep.spec import SweepPlan
+from fingersim.sweep.table import write_table
 from fingersim.sweep.task import RUNS, TMP_PREFIX, RunSpec, read_marker, run_dir_name
 
 log = logging.getLogger(__name__)
@@ -121,9 +123,6 @@ def run_sweep(plan: SweepPlan, out: str | Path, *, scheduler: str | None = None,
     Raises CaseError (bad ``--scheduler``/``--workers``/``--out``) before anything runs, and
     :class:`SweepInterrupted` on Ctrl-C after writing the table.
     """
-    from fingersim.sweep.cluster import open_executor
-    from fingersim.sweep.table import write_table
-
     t0 = time.perf_counter()
     out = Path(out).resolve()
     check_out(out)
@@ -182,23 +181,24 @@ def run_sweep(plan: SweepPlan, out: str | Path, *, scheduler: str | None = None,
     except KeyboardInterrupt:
         interrupted = True
     finally:
-        try:
-            if executor is not None:
-                executor.close()
-        except Exception as err:  # noqa: BLE001 - the table matters more than a clean shutdown
-            log.warning("closing the executor: %s", err)
-        finally:
-            table = write_table(plan, records, out)
-            if not interrupted or executor is None or executor.stops_workers:
-                _remove_temporaries(out / RUNS)  # no worker of ours can still be writing
-            failures = [(i, r.get("error", "")) for i, r in sorted(records.items()) if r["status"] != "ok"]
-            result = SweepResult(plan, out, records, table, counts["ok"] + counts["failed"], reused,
-                                 time.perf_counter() - t0, description, interrupted, failures)
-            write_json(out / PLAN, {**info, "executor": description,
-                                    "state": "interrupted" if interrupted else "finished",
-                                    "finished_runs": len(records), "reused": reused, "ran": result.ran,
-                                    "ok": result.ok, "failed": result.failed, "wall_time": result.wall_time})
-            _unlock(lock)
+        # Each step below is done to its end even if Ctrl-C lands in it (the CLI turns a second
+        # Ctrl-C into nothing while the sweep stops, so an interrupted step is done again once).
+        if executor is not None:
+            interrupted |= _to_the_end(executor.close, "closing the executor", tolerate=True)
+        box: dict = {}
+        interrupted |= _to_the_end(lambda: box.update(table=write_table(plan, records, out)), "writing the table")
+        if not interrupted or executor is None or executor.stops_workers:
+            interrupted |= _to_the_end(lambda: _remove_temporaries(out / RUNS), "removing temporaries",
+                                       tolerate=True)  # no worker of ours can still be writing
+        failures = [(i, r.get("error", "")) for i, r in sorted(records.items()) if r["status"] != "ok"]
+        result = SweepResult(plan, out, records, box.get("table"), counts["ok"] + counts["failed"], reused,
+                             time.perf_counter() - t0, description, interrupted, failures)
+        state = {**info, "executor": description, "state": "interrupted" if interrupted else "finished",
+                 "finished_runs": len(records), "reused": reused, "ran": result.ran, "ok": result.ok,
+                 "failed": result.failed, "wall_time": result.wall_time}
+        interrupted |= _to_the_end(lambda: write_json(out / PLAN, state), "writing sweep.json")
+        result.interrupted = interrupted
+        _unlock(lock)
     if interrupted:
         raise SweepInterrupted(result)
     return result
@@ -263,10 +263,28 @@ def _lock(out: Path) -> int:
 
 
 def _unlock(fd: int) -> None:
-    try:
-        fcntl.flock(fd, fcntl.LOCK_UN)
-    finally:
-        os.close(fd)
+    os.close(fd)  # releases the lock
+
+
+def _to_the_end(step: Callable[[], object], what: str, tolerate: bool = False) -> bool:
+    """Do ``step`` even if Ctrl-C lands in it: if it does, the step is started again (once) and
+    True is returned, so that the sweep reports the interrupt after finishing its clean-up.
+    ``tolerate``: an error is logged, not raised (the table matters more than a clean shutdown)."""
+    interrupted = False
+    for attempt in range(2):
+        try:
+            step()
+            return interrupted
+        except KeyboardInterrupt:
+            interrupted = True
+            if attempt:
+                raise
+        except Exception as err:  # noqa: BLE001 - only with tolerate
+            if not tolerate:
+                raise
+            log.warning("%s: %s", what, err)
+            return interrupted
+    return interrupted
 
 
 def _remove_temporaries(root: Path) -> None:

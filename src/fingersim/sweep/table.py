@@ -30,11 +30,18 @@ import re
 from pathlib import Path
 from typing import TYPE_CHECKING, Mapping
 
+# Everything a table write needs is imported here, not on the first write: Ctrl-C during a
+# sweep must not land inside an import that the final table write would then meet half done.
+import pandas as pd
+import pandas.io.formats.csvs  # noqa: F401 - DataFrame.to_csv imports it on first use
+import pyarrow as pa
+import pyarrow.pandas_compat  # noqa: F401 - Table.from_pandas imports it on first use
+import pyarrow.parquet as pq
+import pyarrow.vendored.version  # noqa: F401 - pyarrow's pandas check imports it on first use
+
 from fingersim.results.io import atomic_path, write_text
 
 if TYPE_CHECKING:  # pragma: no cover
-    import pandas as pd
-
     from fingersim.sweep.spec import SweepPlan
 
 PARQUET = "results.parquet"
@@ -76,10 +83,8 @@ def rows(plan: "SweepPlan", records: Mapping[int, dict]) -> list[dict]:
     return out
 
 
-def frame(plan: "SweepPlan", records: Mapping[int, dict]) -> "pd.DataFrame":
+def frame(plan: "SweepPlan", records: Mapping[int, dict]) -> pd.DataFrame:
     """The table as a DataFrame, columns in the documented order."""
-    import pandas as pd
-
     rs = rows(plan, records)
     head = ["run [-]"] + [f.column for f in plan.fields] + ["status", "error", "case"]
     metrics: dict[str, None] = {}
@@ -92,7 +97,7 @@ def frame(plan: "SweepPlan", records: Mapping[int, dict]) -> "pd.DataFrame":
     return _coerce(df)
 
 
-def _coerce(df: "pd.DataFrame") -> "pd.DataFrame":
+def _coerce(df: pd.DataFrame) -> pd.DataFrame:
     """Columns Parquet can store: a column mixing text and numbers becomes text."""
     for c in df.columns:
         if df[c].dtype == object:
@@ -102,11 +107,8 @@ def _coerce(df: "pd.DataFrame") -> "pd.DataFrame":
     return df
 
 
-def write_table(plan: "SweepPlan", records: Mapping[int, dict], out: Path) -> "pd.DataFrame":
+def write_table(plan: "SweepPlan", records: Mapping[int, dict], out: Path) -> pd.DataFrame:
     """Write ``results.parquet`` and ``results.csv`` in ``out`` (atomically); return the table."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
     df = frame(plan, records)
     meta = {"name": plan.name, "inputs": [f.column for f in plan.fields], "points": len(plan.points),
             "units": {c: unit_of(c) for c in df.columns if unit_of(c)}}
@@ -119,16 +121,12 @@ def write_table(plan: "SweepPlan", records: Mapping[int, dict], out: Path) -> "p
     return df
 
 
-def read_table(out: Path) -> "pd.DataFrame":
+def read_table(out: Path) -> pd.DataFrame:
     """``results.parquet`` of a sweep directory."""
-    import pandas as pd
-
     return pd.read_parquet(Path(out) / PARQUET)
 
 
 def read_meta(out: Path) -> dict:
     """The table's metadata: the sweep's name, its input columns, the unit of each column."""
-    import pyarrow.parquet as pq
-
     md = pq.read_schema(Path(out) / PARQUET).metadata or {}
     return json.loads(md.get(META_KEY, b"{}"))

@@ -33,8 +33,14 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
+from distributed import get_worker
 from pydantic import BaseModel
 
+from fingersim import __version__
+from fingersim.api import run
+from fingersim.case import case_hash
+from fingersim.case.toml_write import dumps
+from fingersim.errors import CaseError, SimulationError
 from fingersim.results.io import write_text
 
 log = logging.getLogger(__name__)
@@ -73,10 +79,8 @@ def run_dir_name(case_hash: str) -> str:
 def worker_name() -> str:
     """The Dask worker's address, or ``local:<pid>`` outside a Dask worker."""
     try:
-        from distributed import get_worker
-
         return get_worker().address
-    except (ImportError, ValueError):
+    except ValueError:
         return f"local:{os.getpid()}"
 
 
@@ -139,10 +143,6 @@ def execute(spec: RunSpec, root: str, figures: bool = False) -> dict:
     ``sweep_io_time``, case.toml, the marker and the rename), ``wall_time`` [s] (the whole
     task) and ``worker``. Never raises for a failing run: the failure is the record.
     """
-    from fingersim import __version__
-    from fingersim.case import case_hash
-    from fingersim.errors import CaseError, SimulationError
-
     t0 = time.perf_counter()
     final = Path(root) / run_dir_name(spec.case_hash)
     record: dict[str, Any] = {"case_hash": spec.case_hash, "run_dir": f"{RUNS}/{final.name}",
@@ -155,8 +155,6 @@ def execute(spec: RunSpec, root: str, figures: bool = False) -> dict:
         return _finish(record, t0)
     res = None
     try:
-        from fingersim.api import run
-
         res = run(spec.case, check_stability=spec.check_stability)
         record.update(status="ok", failure="none", metrics=metric_columns(res.summary))
     except SimulationError as err:
@@ -178,8 +176,6 @@ def execute(spec: RunSpec, root: str, figures: bool = False) -> dict:
             res.write(tmp, figures=figures)
         t2 = time.perf_counter()
         record["results_write_time"] = t2 - t1  # what `fingersim run` writes too
-        from fingersim.case.toml_write import dumps
-
         write_text(tmp / "case.toml", dumps(spec.raw, header=f"fingersim {__version__} sweep run, case hash "
                                             f"{spec.case_hash}\n{spec.label}"))
         record["write_time"] = time.perf_counter() - t1

@@ -215,3 +215,30 @@ def test_every_numeric_metric_has_a_unit(engine):
         assert cols["sensors.surface.max_abs_LE22 [-]"] == m["max_abs_LE22"]
         assert cols["sensors.surface.recovery.release.t_ref [s]"] == pytest.approx(0.6)
         assert cols["max_plate_RF2 [N]"] == pytest.approx(2.0)
+
+
+def test_a_task_the_cluster_could_not_run_is_a_failed_record(sweep_file, tmp_path, monkeypatch):
+    """The task never raises; when Dask reports an error anyway (e.g. KilledWorker) the run is a
+    failed row naming it, and the other runs are unaffected."""
+    from distributed import Client, LocalCluster
+
+    import fingersim.sweep.cluster as cluster_mod
+    from fingersim.sweep.cluster import DaskExecutor
+
+    plan = load_sweep(sweep_file(GRID))
+    real = cluster_mod.execute
+
+    def flaky(spec, root, figures=False):
+        if spec.case_hash == plan.points[1].case_hash:
+            raise RuntimeError("the cluster lost it")
+        return real(spec, root, figures)
+
+    monkeypatch.setattr(cluster_mod, "execute", flaky)  # threads of this process: the same module
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address="127.0.0.1:0") as lc, \
+            Client(lc) as client:
+        ex = DaskExecutor(client, owns_client=False)
+        tasks = [(p.index, RunSpec(p.case, p.case_hash, p.raw, p.label, False)) for p in plan.points[:3]]
+        recs = dict(ex.run(tasks, str(tmp_path / "runs"), False))
+    assert sorted(recs) == [0, 1, 2]
+    assert recs[1]["status"] == "failed" and recs[1]["error"] == "RuntimeError: the cluster lost it"
+    assert recs[0]["status"] == recs[2]["status"] == "ok"
