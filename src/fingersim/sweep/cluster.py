@@ -11,9 +11,12 @@ filesystem). A failure is a :class:`~fingersim.errors.CaseError` naming ``--sche
 Local workers are processes with one thread each (the engines hold the GIL in their Python
 parts); each gets ``NUMBA_NUM_THREADS = cores // workers`` so that the FE assembly's numba threads
 do not oversubscribe the cores, and Dask's statistical profiler is off (it samples the stacks
-every 10 ms for the dashboard, which is not started, and slows a lumped run by about 15 %). Dask's nannies restart a local worker that dies; Dask reschedules
-the runs of a dead worker on the others (a run that kills ``distributed.scheduler.allowed-failures``
-workers, 3 by default, is reported as failed).
+every 10 ms for the dashboard and slows a lumped run by about 15 %). The local cluster listens on
+127.0.0.1 only: the scheduler and the workers, and their HTTP servers, which Dask always starts
+(:data:`HTTP_ROUTES`: no dashboard, only ``/health``, on ports the system picks). Dask's nannies
+restart a local worker that dies; Dask reschedules the runs of a dead worker on the others (a run
+that kills ``distributed.scheduler.allowed-failures`` workers, 3 by default, is reported as
+failed).
 """
 from __future__ import annotations
 
@@ -24,10 +27,12 @@ import signal
 import socket
 import threading
 from contextlib import contextmanager
+from multiprocessing import resource_tracker
 from pathlib import Path
 from typing import Iterator, Sequence
 from urllib.parse import urlparse
 
+import dask
 from distributed import Client, LocalCluster, as_completed
 
 from fingersim import __version__
@@ -152,21 +157,37 @@ def _describe(client, address: str) -> str:
     return f"Dask scheduler {address} ({n} worker{'s' if n != 1 else ''})"
 
 
+# Dask's HTTP server: the scheduler and every worker start one whatever the dashboard settings
+# (Scheduler.__init__ calls start_http_server in any case; dashboard_address=None means its
+# default, 0.0.0.0-or-host:8787). Ours are bound to 127.0.0.1 on a port the system picks (no clash
+# with a Dask of yours on 8787, and no warning about it on the terminal), without the dashboard's
+# pages: they serve /health only.
+HTTP_ROUTES = ["distributed.http.health"]
+# What the nannies hand their worker processes, at every start (a restart included): the
+# statistical profiler off (it samples every thread's stack every 10 ms for the dashboard and
+# took about 15 % of a lumped run's time), and the HTTP routes above. (Set as the environment
+# variable DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED it would not do: the nanny's own
+# configuration, passed to the worker process, overrides the environment there.)
+WORKER_CONFIG = {"distributed.worker.profile.enabled": False, "distributed.worker.http.routes": HTTP_ROUTES}
+
+
 def local_cluster(n: int) -> DaskExecutor:
-    """A ``LocalCluster`` of ``n`` worker processes, one thread each."""
+    """A ``LocalCluster`` of ``n`` worker processes, one thread each, on 127.0.0.1."""
     threads = max(1, local_cores() // n)
-    env = {"NUMBA_NUM_THREADS": str(threads),
-           # the worker's statistical profiler samples every thread's stack every 10 ms, for a
-           # dashboard we do not start; it takes the GIL from the runs (about 15 % of a lumped run)
-           "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": "False"}
+    # The first worker process starts multiprocessing's resource tracker, which unblocks SIGINT
+    # in the thread that starts it (resource_tracker.ensure_running: SIG_BLOCK, spawn, SIG_UNBLOCK)
+    # and so would undo _interrupt_deferred for every later worker: started here, before it
+    resource_tracker.ensure_running()
     cluster = client = None
     try:
-        with _interrupt_deferred():
+        with _interrupt_deferred(), dask.config.set({"distributed.scheduler.http.routes": HTTP_ROUTES}):
             # silence_logs: the workers' own log lines go nowhere. They share this process's
             # terminal; what matters of a run is its record, and the rest (e.g. a heartbeat
             # that finds the scheduler gone while the cluster stops) is Dask's business
-            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                                   silence_logs=logging.CRITICAL, env=env)
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                   dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": False},
+                                   worker_dashboard_address=None, silence_logs=logging.CRITICAL,
+                                   env={"NUMBA_NUM_THREADS": str(threads)}, config=WORKER_CONFIG)
         client = Client(cluster)
         client.register_plugin(IgnoreInterrupt())
     except BaseException:  # e.g. Ctrl-C while the workers started: stop what did start
