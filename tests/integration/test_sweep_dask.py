@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 import time
+from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
@@ -119,21 +120,29 @@ def test_killing_a_worker_mid_sweep_loses_no_run_and_runs_none_twice(sweep_file,
             if killed or p.done < 3:
                 return
             busy = {w: list(keys) for w, keys in client.processing().items() if keys}
+            if not busy:  # between two runs: try again at the next one
+                return
             victim = sorted(busy)[0]
             os.kill(cluster.pids[victim], signal.SIGKILL)
-            killed.update(address=victim, keys=busy[victim])
+            killed.update(address=victim, keys=busy[victim], at=datetime.now(timezone.utc))
 
         res = run_sweep(plan, tmp_path / "out", client=client, progress=kill_a_busy_worker)
     assert killed, "no worker was killed"
     t = read_table(tmp_path / "out")
     assert list(t["run [-]"]) == list(range(16))  # every run, exactly once
     assert (t["status"] == "ok").all() and res.ok == 16
-    moved = [int(k.split("-")[2]) for k in killed["keys"]]  # the killed worker's runs ...
-    assert moved and all(t["worker"][i] != killed["address"] for i in moved)  # ... were done elsewhere
+    runs = tmp_path / "out" / "runs"
+    finished = {d.parent.name: datetime.fromisoformat(json.loads(d.read_text())["finished"])
+                for d in runs.glob(f"*/{MARKER}")}
+    # the runs the killed worker had were done by the other, but for one it finished (its
+    # marker written) in the instant between the look at what it was doing and the kill
+    moved = [int(k.split("-")[2]) for k in killed["keys"]]
+    assert moved
+    for i in moved:
+        assert t["worker"][i] != killed["address"] or finished[t["case_hash"][i][:16]] < killed["at"], i
     survivor = next(w for w in cluster.pids if w != killed["address"])
     assert (t.loc[t["worker"] != killed["address"], "worker"] == survivor).all()
-    runs = tmp_path / "out" / "runs"
-    assert len(list(runs.glob(f"*/{MARKER}"))) == 16 and not list(runs.glob(".tmp-*"))
+    assert len(finished) == 16 and not list(runs.glob(".tmp-*"))
     same_results(t, reference(plan, tmp_path))
 
 
