@@ -80,7 +80,8 @@ def _run_demo(out: Path, progress, map_points: int, seed001: bool, seed001_quick
     base = shipped_case("seed000_340gf")
     FN = np.linspace(1.0, 5.0, map_points)  # [N]
     FT = np.linspace(0.5, 9.0, map_points)  # [N]
-    pts = regime_map(base, FN, FT, out=out / "regime_map", **where)
+    # overwrite: the demo's own directories, made again whatever an earlier demo left there
+    pts = regime_map(base, FN, FT, out=out / "regime_map", overwrite=True, **where)
     write_map_table(pts, out / "regime_map" / "regime_map.csv")
     plot_map(pts, base.contact.mu, out / "regime_map" / "regime_map.png",
              title="seed 000 lattice: regime over F_N x F_T (mu = 1.5, 1 s)")
@@ -109,7 +110,7 @@ def _seed001(out: Path, progress, total: int, quick: bool, where: dict) -> list[
 
     done = total - len(STUDIES["seed001"])
     cb = (lambda p: progress(done + p.done, total, p.last or "seed001")) if progress else None
-    res = run_study("seed001", out / "seed001", quick=quick, progress=cb, **where)
+    res = run_study("seed001", out / "seed001", quick=quick, progress=cb, overwrite=True, **where)
     return res.lines + [f"wrote {out}/seed001/ (study.csv, study.png, one directory per run)"]
 
 

@@ -22,8 +22,10 @@ from __future__ import annotations
 
 import errno
 import fcntl
+import json
 import logging
 import os
+import re
 import shutil
 import time
 from dataclasses import dataclass, field
@@ -35,12 +37,13 @@ from fingersim.results.io import write_json
 from fingersim.sweep.cluster import open_executor
 from fingersim.sweep.spec import SweepPlan
 from fingersim.sweep.table import write_table
-from fingersim.sweep.task import RUNS, TMP_PREFIX, RunSpec, read_marker, run_dir_name
+from fingersim.sweep.task import HASH_CHARS, RUNS, TMP_PREFIX, RunSpec, read_marker, run_dir_name
 
 log = logging.getLogger(__name__)
 
 LOCK = ".sweep.lock"
 PLAN = "sweep.json"
+_RUN_NAME = re.compile(f"[0-9a-f]{{{HASH_CHARS}}}")
 
 
 @dataclass(frozen=True)
@@ -109,7 +112,7 @@ def completed_records(plan: SweepPlan, out: Path, retry_failed: bool = False) ->
 
 
 def run_sweep(plan: SweepPlan, out: str | Path, *, scheduler: str | None = None, workers: int | None = None,
-              client=None, figures: bool = False, retry_failed: bool = False,
+              client=None, figures: bool = False, retry_failed: bool = False, overwrite: bool = False,
               progress: Callable[[SweepProgress], None] | None = None,
               check_stability: bool | Callable[[int], bool] = True,
               table_interval: float = 2.0) -> SweepResult:
@@ -120,12 +123,19 @@ def run_sweep(plan: SweepPlan, out: str | Path, *, scheduler: str | None = None,
     = 0`` (this process), or a new local cluster of ``workers`` processes (default one per
     core). ``figures``: each run's PNG figures too. ``check_stability``: the lumped engine's
     stability estimate before each run (or for the points where the callable says so).
+
+    ``out`` may hold this sweep already (it resumes) or an earlier one that this one extends (the
+    same name and base case, every earlier run among its points). Another sweep there is
+    refused, unless ``overwrite``: then its runs that are not in this sweep are deleted and
+    those that are, and are complete, are reused.
+
     Raises CaseError (bad ``--scheduler``/``--workers``/``--out``) before anything runs, and
     :class:`SweepInterrupted` on Ctrl-C after writing the table.
     """
     t0 = time.perf_counter()
     out = Path(out).resolve()
     check_out(out)
+    _stale_runs(plan, out, overwrite)  # refused before anything is written (again under the lock below)
     made = _make_dirs(out)
     try:
         lock = _lock(out)
@@ -134,6 +144,7 @@ def run_sweep(plan: SweepPlan, out: str | Path, *, scheduler: str | None = None,
         raise
     executor = None
     try:
+        stale = _stale_runs(plan, out, overwrite)
         records = completed_records(plan, out, retry_failed)
         reused = len(records)
         todo = [p for p in plan.points if p.index not in records]
@@ -146,8 +157,11 @@ def run_sweep(plan: SweepPlan, out: str | Path, *, scheduler: str | None = None,
     description = executor.description if executor is not None else "nothing to run"
     counts = {"ok": 0, "failed": 0}
     interrupted = False
-    info = plan.describe()
+    info = {**plan.describe(), "runs": [run_dir_name(p.case_hash) for p in plan.points]}
     try:
+        if stale is not None:
+            _remove_runs(out / RUNS, stale)
+            write_table(plan, records, out)  # the earlier sweep's table goes at once
         write_json(out / PLAN, {**info, "executor": description, "state": "running",
                                 "reused": reused, "to_run": len(todo)})
         root = out / RUNS
@@ -216,6 +230,78 @@ def check_out(out: Path) -> None:
                         f"directory of its own: remove the link, or choose another --out")
     if runs.exists() and not runs.is_dir():
         raise CaseError("--out", str(out), f"its {RUNS} is a file, not the directory of a sweep's runs")
+
+
+def _stale_runs(plan: SweepPlan, out: Path, overwrite: bool) -> list[str] | None:
+    """What an earlier sweep in ``out`` leaves that this one would not account for.
+
+    None when ``out`` holds no sweep, this one, or one this one extends (the same name and base
+    case, and every run directory in ``runs/`` among this sweep's points). Otherwise, without
+    ``overwrite``, a CaseError on ``--out`` saying what is there; with it, the names of the run
+    directories to delete (those not in this sweep)."""
+    ours = {run_dir_name(p.case_hash) for p in plan.points}
+    on_disk = _run_entries(out / RUNS)
+    theirs = set(on_disk)
+    info, why = _recorded(out)
+    if info is not None:
+        theirs |= {r for r in info.get("runs", []) if isinstance(r, str)}
+        name, base = info.get("name"), info.get("base_hash")
+        n = info.get("points", len(theirs))
+        if name != plan.name:
+            why = f"holds another sweep ({name!r}, {n} runs; this one is {plan.name!r})"
+        elif base not in (None, plan.base_hash):
+            why = f"holds another sweep of {name!r} (on another base case, {n} runs)"
+        elif theirs - ours:
+            why = (f"holds another sweep of {name!r} ({n} runs, {len(theirs - ours)} of them not in this "
+                   f"one)")
+    elif why is None and theirs - ours:
+        why = f"holds {len(theirs - ours)} run directories of another sweep, and no {PLAN}"
+    if why is None:
+        return None
+    if not overwrite:
+        raise CaseError("--out", str(out), f"{why}: --overwrite replaces it (its runs that are not in this sweep "
+                        "are deleted), or choose another --out")
+    log.info("--out %s %s: replaced (--overwrite)", out, why)
+    return sorted(set(on_disk) - ours)
+
+
+def _recorded(out: Path) -> tuple[dict | None, str | None]:
+    """``out``'s sweep.json as (its content, None); (None, why) when a sweep has been there but
+    cannot be told (sweep.json unreadable, a link, or absent beside a table); (None, None) when
+    no sweep has been there."""
+    path = out / PLAN
+    if not path.is_symlink() and not path.exists():
+        if any((out / f).exists() or (out / f).is_symlink() for f in ("results.parquet", "results.csv")):
+            return None, f"holds a sweep's table but no {PLAN} to tell which sweep"
+        return None, None
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_CLOEXEC)
+        with os.fdopen(fd, encoding="utf-8") as fh:
+            info = json.load(fh)
+    except (OSError, ValueError):
+        info = None
+    if not isinstance(info, dict) or not isinstance(info.get("name"), str):
+        return None, f"holds a {PLAN} that is not one a sweep wrote"  # never its content
+    return info, None
+
+
+def _run_entries(root: Path) -> list[str]:
+    """The names in ``runs/`` that are run directories (or stand where one would)."""
+    if not root.is_dir():
+        return []
+    return [d.name for d in root.iterdir() if _RUN_NAME.fullmatch(d.name)]
+
+
+def _remove_runs(root: Path, names: list[str]) -> None:
+    """Delete the run directories ``names`` of ``root`` (a link or a file there: itself only)."""
+    for name in names:
+        d = root / name
+        if d.is_symlink() or not d.is_dir():
+            d.unlink(missing_ok=True)
+        else:
+            shutil.rmtree(d)
+    if names:
+        log.info("removed %d run directories of an earlier sweep from %s", len(names), root)
 
 
 def _make_dirs(out: Path) -> list[Path]:

@@ -115,13 +115,14 @@ class SweepPlan:
     points: tuple[Point, ...]
     run_name: str | None = None
     plot: PlotSpec = field(default_factory=PlotSpec)
+    base_hash: str = ""  # the base case's hash (as validated, before [set])
 
     def describe(self) -> dict:
         """What ``sweep.json`` records of the plan (JSON-ready)."""
         return {
             "name": self.name, "description": self.description, "source": self.source,
-            "base": self.base_source, "base_name": self.base_name, "engine": self.engine,
-            "design": self.design, "seed": self.seed, "points": len(self.points),
+            "base": self.base_source, "base_name": self.base_name, "base_hash": self.base_hash,
+            "engine": self.engine, "design": self.design, "seed": self.seed, "points": len(self.points),
             "inputs": [{"path": f.text, "column": f.column, "unit": f.unit, "dimension": f.dimension}
                        for f in self.fields],
             "set": {k: _jsonable(v) for k, v in self.fixed.items()},
@@ -233,7 +234,7 @@ def parse_sweep(data: Mapping[str, Any], source: str = "<python>", root: Path | 
                      base_source=base_source, engine=base.engine, design=kind,
                      seed=(spec.design.seed or 0) if kind in ("random", "lhs") else None,
                      fields=tuple(fields), fixed=dict(spec.set), points=tuple(points), run_name=spec.run_name,
-                     plot=spec.plot)
+                     plot=spec.plot, base_hash=case_hash(base))
 
 
 def _base_case(base: Any, root: Path | None) -> tuple[BaseModel, str]:

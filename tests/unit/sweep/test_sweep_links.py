@@ -112,7 +112,11 @@ def test_the_table_and_the_plan_replace_a_planted_link_not_its_target(sweep_file
         t.write_text("keep me\n")
         (out / name).symlink_to(t)
         targets[name] = t
-    res = run_sweep(load_sweep(sweep_file(GRID)), out, workers=0)
+    plan = load_sweep(sweep_file(GRID))
+    with pytest.raises(CaseError) as e:  # a sweep.json that is a link is not read: not a sweep's
+        run_sweep(plan, out, workers=0)
+    assert "sweep.json that is not one a sweep wrote" in str(e.value) and "keep me" not in str(e.value)
+    res = run_sweep(plan, out, workers=0, overwrite=True)
     assert res.ok == 2
     for name, t in targets.items():
         assert t.read_text() == "keep me\n"

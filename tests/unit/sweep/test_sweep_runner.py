@@ -97,7 +97,8 @@ def test_rerun_skips_complete_runs_and_runs_only_new_points(sweep_file, tmp_path
     out = tmp_path / "out"
     run_sweep(load_sweep(sweep_file(GRID)), out, workers=0)
     before = markers(out)
-    bigger = load_sweep(sweep_file(GRID.replace('"6 N"]', '"6 N", "7 N"]'), name="bigger.toml"))
+    # the same sweep (by its name and base case) with one more value: an extension
+    bigger = load_sweep(sweep_file(GRID.replace('"6 N"]', '"6 N", "7 N"]'), name="bigger.toml", top='name = "sweep"'))
     res = run_sweep(bigger, out, workers=0)
     assert (res.ran, res.reused) == (2, 6)
     after = markers(out)
