@@ -2,13 +2,14 @@ r"""Sweep scaling: 64 short lumped runs on 1 and 2 local Dask workers, and the p
 
 Run with the project's interpreter::
 
-    .venv/bin/python benchmarks/sweep_scaling.py [--repeats 3] [--runs 64] [--quick]
+    .venv/bin/python benchmarks/sweep_scaling.py [--repeats 3] [--runs 64] [--history] [--quick]
 
 The sweep is a grid of 8 x 8 bone loads (F_T 1..6 N x F_N 150..400 gf) on the shipped case
 ``seed000_reading_4p6N_340gf``, each run 10 s of simulated time (10^5 steps of 0.1 ms, every
 100th recorded), about 0.25 s of engine time: the stability estimate, the time loop, the metrics.
-Each run writes what ``fingersim run`` writes (history.h5, history.csv, summary.json; no
-figures) plus the sweep's own case.toml and marker.
+Each run writes what a sweep run writes by default, its summary.json, plus the sweep's own
+case.toml and marker; with ``--history`` also its history.h5 and history.csv (the rest of what
+``fingersim run`` writes; no figures either way).
 
 Each repetition runs the same sweep three ways, into fresh directories: in this process without
 Dask (``workers = 0``, the reference), and on a new ``LocalCluster`` of 1 and of 2 worker
@@ -31,7 +32,7 @@ Figures
     makespan_1 / makespan_2 within a repetition, median (linear = 2 on 2 cores).
 per-run time [s], median over the runs of the 1-worker sweep, from each run's record:
     ``engine_s`` the run itself (``fingersim.api.run``), ``results_write_s`` writing its results
-    (the same files ``fingersim run`` writes), ``sweep_io_s`` the sweep's own I/O (case.toml,
+    (summary.json; with ``--history`` its history too), ``sweep_io_s`` the sweep's own I/O (case.toml,
     the marker written last, the rename into place); and ``scheduling_s`` = makespan_1 / runs -
     (engine + results write + sweep I/O) averaged over the runs: what Dask and the client cost
     per run (dispatch, transfer of the case and of the record, the results table, the gaps).
@@ -102,7 +103,7 @@ def plan_of(n_runs: int):
     })
 
 
-def timed_sweep(plan, workers: int, root: Path) -> dict:
+def timed_sweep(plan, workers: int, root: Path, history: bool = False) -> dict:
     """One sweep on ``workers`` local workers (0: in this process), warmed; its figures."""
     from fingersim.sweep import run_sweep
     from fingersim.sweep.cluster import local_cluster
@@ -117,7 +118,7 @@ def timed_sweep(plan, workers: int, root: Path) -> dict:
     try:
         warm_s = max(executor.client.run(warm).values()) if executor else warm()
         t0 = time.perf_counter()
-        res = run_sweep(plan, out, **where)
+        res = run_sweep(plan, out, history=history, **where)
         makespan = time.perf_counter() - t0
     finally:
         if executor is not None:
@@ -143,6 +144,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeats", type=int, default=3, help="repetitions (medians are reported)")
     ap.add_argument("--runs", type=int, default=64, help="runs per sweep (a square number)")
+    ap.add_argument("--history", action="store_true", help="each run writes its history too (history.h5, history.csv)")
     ap.add_argument("--quick", action="store_true", help="16 runs, 2 repetitions: a smoke test of the benchmark")
     args = ap.parse_args()
     if args.quick:
@@ -162,7 +164,7 @@ def main() -> int:
         for k in range(args.repeats):
             rep = {}
             for w in (0, 1, 2):
-                rep[w] = timed_sweep(plan, w, root)
+                rep[w] = timed_sweep(plan, w, root, args.history)
                 r = rep[w]
                 print(f"repetition {k + 1}/{args.repeats}, {'in-process' if w == 0 else f'{w} worker(s)'}: "
                       f"{r['n']} runs in {r['makespan']:.2f} s ({r['n'] / r['makespan']:.2f} runs/s; "
@@ -184,7 +186,7 @@ def main() -> int:
     overhead = sweep_io + scheduling
     vs_in_process = med((r[1]["makespan"] - r[0]["makespan"]) / n for r in reps)
     figures = {
-        "runs": n, "repeats": args.repeats, "cores": local_cores(),
+        "runs": n, "repeats": args.repeats, "cores": local_cores(), "history": args.history,
         "makespan_in_process": makespan[0], "makespan_1": makespan[1], "makespan_2": makespan[2],
         "throughput_in_process": n / makespan[0], "throughput_1": n / makespan[1], "throughput_2": n / makespan[2],
         "speedup_2_workers": med(speedups), "speedups_2_workers": speedups,

@@ -178,13 +178,15 @@ def map_(case: str = typer.Argument("seed000_340gf", help="base case (its first 
          workers: Optional[int] = typer.Option(
              None, "--workers", "-w", help="local worker processes (default: one per core); 0: in this process, no Dask"),
          overwrite: bool = typer.Option(False, "--overwrite", help="replace another map or sweep in --out (its runs "
-                                        "that are not in this map are deleted)")) -> None:
+                                        "that are not in this map are deleted)"),
+         history: bool = typer.Option(False, "--history", help="write each run's history too (history.h5, "
+                                      "history.csv), not only its summary")) -> None:
     """The regime map over F_N x F_T (or F_N x r): a figure and a table; a sweep, one run per point."""
     with _sweep_command() as cmd:
-        _map(cmd, case, fn, ft, r, n, duration, out, scheduler, workers, overwrite)
+        _map(cmd, case, fn, ft, r, n, duration, out, scheduler, workers, overwrite, history)
 
 
-def _map(cmd, case, fn, ft, r, n, duration, out, scheduler, workers, overwrite) -> None:
+def _map(cmd, case, fn, ft, r, n, duration, out, scheduler, workers, overwrite, history) -> None:
     # lazy: numpy and the sweep machinery (distributed, pandas, pyarrow): `python -c 'import
     # fingersim.sweep'` takes 1.0-1.5 s, `fingersim --help` 0.2-0.3 s (2-core machine); imported
     # here, inside the Ctrl-C handling and before any run
@@ -227,7 +229,7 @@ def _map(cmd, case, fn, ft, r, n, duration, out, scheduler, workers, overwrite) 
     except CaseError as err:
         _fail_input(err)
     res = _run_sweep_with_bar(plan, out, "regime map", scheduler=scheduler, workers=workers,
-                              check_stability=lambda i: i == 0, overwrite=overwrite)
+                              check_stability=lambda i: i == 0, overwrite=overwrite, history=history)
     cmd.finished(out)
     points_all = points_of(plan, res.records, mu)
     write_map_table(points_all, out / "regime_map.csv")
@@ -373,6 +375,9 @@ def sweep_(sweep_file: str = typer.Argument(..., help="sweep file (.toml) or the
            metric: Optional[str] = typer.Option(None, "--metric", help="the metric of --plot, a results column "
                                                 "(default: the sweep file's plot.metric)"),
            run_figures: bool = typer.Option(False, "--run-figures", help="write each run's own PNG figures too"),
+           history: Optional[bool] = typer.Option(
+               None, "--history/--no-history", help="write each run's history too (history.h5, history.csv; FE: "
+               "the fields), not only its summary [default: the sweep file's history, else no]"),
            retry_failed: bool = typer.Option(False, "--retry-failed", help="run again the runs that failed before"),
            overwrite: bool = typer.Option(False, "--overwrite", help="replace another sweep in --out (its runs that "
                                           "are not in this one are deleted)")) -> None:
@@ -382,10 +387,11 @@ def sweep_(sweep_file: str = typer.Argument(..., help="sweep file (.toml) or the
     finished (failed runs are rows of the table), 2 bad input, 130 interrupted.
     """
     with _sweep_command() as cmd:
-        _sweep(cmd, sweep_file, scheduler, workers, out, plot, metric, run_figures, retry_failed, overwrite)
+        _sweep(cmd, sweep_file, scheduler, workers, out, plot, metric, run_figures, history, retry_failed, overwrite)
 
 
-def _sweep(cmd, sweep_file, scheduler, workers, out, plot, metric, run_figures, retry_failed, overwrite) -> None:
+def _sweep(cmd, sweep_file, scheduler, workers, out, plot, metric, run_figures, history, retry_failed,
+           overwrite) -> None:
     # lazy: the sweep machinery (distributed, pandas, pyarrow): `python -c 'import fingersim.sweep'`
     # takes 1.0-1.5 s, `fingersim --help` 0.2-0.3 s (2-core machine); imported here, inside the
     # Ctrl-C handling and before any run
@@ -403,7 +409,8 @@ def _sweep(cmd, sweep_file, scheduler, workers, out, plot, metric, run_figures, 
         _fail_input(err)
     out = out or Path("results") / plan.name
     res = _run_sweep_with_bar(plan, out, plan.name, scheduler=scheduler, workers=workers,
-                              figures=run_figures, retry_failed=retry_failed, overwrite=overwrite)
+                              figures=run_figures, history=history, retry_failed=retry_failed,
+                              overwrite=overwrite)
     cmd.finished(out)
     _report_sweep(res, out)
     typer.echo(f"wrote {out}/ (results.parquet, results.csv, sweep.json, runs/<case hash>/ per run)")
@@ -504,13 +511,15 @@ def study(name: str = typer.Argument(..., help="the study: seed001"),
           workers: Optional[int] = typer.Option(
               None, "--workers", "-w", help="local worker processes (default: one per core); 0: in this process, no Dask"),
           overwrite: bool = typer.Option(False, "--overwrite", help="replace another study or sweep in --out (its "
-                                         "runs that are not in this one are deleted)")) -> None:
+                                         "runs that are not in this one are deleted)"),
+          history: bool = typer.Option(False, "--history", help="write each run's history and fields too, not "
+                                       "only its summary and figures")) -> None:
     """Run a study (a sweep of shipped cases); write study.csv, study.png, the sweep's table and each run's directory."""
     with _sweep_command() as cmd:
-        _study(cmd, name, out, quick, figures, scheduler, workers, overwrite)
+        _study(cmd, name, out, quick, figures, scheduler, workers, overwrite, history)
 
 
-def _study(cmd, name, out, quick, figures, scheduler, workers, overwrite) -> None:
+def _study(cmd, name, out, quick, figures, scheduler, workers, overwrite, history) -> None:
     # lazy: the sweep machinery (distributed, pandas, pyarrow): `python -c 'import fingersim.sweep'`
     # takes 1.0-1.5 s, `fingersim --help` 0.2-0.3 s (2-core machine); imported here, inside the
     # Ctrl-C handling and before any run
@@ -527,7 +536,8 @@ def _study(cmd, name, out, quick, figures, scheduler, workers, overwrite) -> Non
     out = out or Path("results") / f"study_{name}"
     res = _with_sweep_bar(name, len(plan.points), out,
                           lambda cb: run_study(name, out, quick=quick, figures=figures, progress=cb,
-                                               scheduler=scheduler, workers=workers, overwrite=overwrite))
+                                               scheduler=scheduler, workers=workers, overwrite=overwrite,
+                                               history=history))
     cmd.finished(out)
     for line in res.lines:
         typer.echo(line)

@@ -115,14 +115,15 @@ def study_cases(name: str, quick: bool = False):
 
 
 def run_study(name: str, out: Path, quick: bool = False, progress: Callable | None = None,
-              figures: bool = True, overwrite: bool = False, **where) -> StudyResult:
+              figures: bool = True, overwrite: bool = False, history: bool = False, **where) -> StudyResult:
     """Run the study's sweep into ``out`` and write ``study.csv``, ``study_sensors.csv``,
     ``study.json``, ``study.txt`` and ``study.png`` there, beside the sweep's table and run
     directories.
 
     ``progress`` gets a :class:`fingersim.sweep.SweepProgress`; ``where`` chooses the cluster as
     for :func:`fingersim.sweep.run_sweep` (default: a local cluster, one worker per core);
-    ``overwrite`` replaces another sweep in ``out`` (as there). A run that fails numerically is written up to its last converged increment and tabulated with its
+    ``overwrite`` replaces another sweep in ``out`` and ``history`` writes each run's history
+    and fields besides its summary and figures (as there). A run that fails numerically is written up to its last converged increment and tabulated with its
     status; the others go on.
     """
     import json
@@ -134,7 +135,7 @@ def run_study(name: str, out: Path, quick: bool = False, progress: Callable | No
     out = Path(out)
     plan = study_plan(name, quick)
     t_study = time.perf_counter()
-    res = run_sweep(plan, out, progress=progress, figures=figures, overwrite=overwrite, **where)
+    res = run_sweep(plan, out, progress=progress, figures=figures, history=history, overwrite=overwrite, **where)
     rows: list[dict] = []
     sensor_rows: list[dict] = []
     failures: list[str] = []

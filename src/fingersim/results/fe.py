@@ -444,13 +444,16 @@ class FEResult:
         return s
 
     # ---- writing -----------------------------------------------------------------------
-    def write(self, out: str | Path, figures: bool = True) -> list[Path]:
-        """Write history.h5, history.csv, fields/*.vtu, fields.pvd, summary.json (and figures)."""
+    def write(self, out: str | Path, figures: bool = True, history: bool = True) -> list[Path]:
+        """Write history.h5, history.csv, fields/*.vtu, fields.pvd, summary.json (and figures);
+        without ``history``, summary.json (and figures) only."""
         self.check()  # before any file: a bad value leaves the directory as it was
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
-        paths = [self.write_h5(out / "history.h5"), self.write_csv(out / "history.csv")]
-        paths += self.write_fields(out)
+        paths = []
+        if history:
+            paths += [self.write_h5(out / "history.h5"), self.write_csv(out / "history.csv")]
+            paths += self.write_fields(out)
         summary = self.full_summary()
         write_json(out / "summary.json", summary)
         paths.append(out / "summary.json")

@@ -58,11 +58,12 @@ class LumpedResult:
         return cols
 
     # ---- writing -----------------------------------------------------------------------
-    def write(self, out: str | Path, figures: bool = True) -> list[Path]:
-        """Write history.h5, history.csv, summary.json (and figures) into ``out``."""
+    def write(self, out: str | Path, figures: bool = True, history: bool = True) -> list[Path]:
+        """Write history.h5, history.csv, summary.json (and figures) into ``out``; without
+        ``history``, summary.json (and figures) only."""
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
-        paths = [self.write_h5(out / "history.h5"), self.write_csv(out / "history.csv")]
+        paths = [self.write_h5(out / "history.h5"), self.write_csv(out / "history.csv")] if history else []
         write_json(out / "summary.json", self.summary)
         paths.append(out / "summary.json")
         if figures:

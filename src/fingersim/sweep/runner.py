@@ -97,22 +97,25 @@ class SweepInterrupted(KeyboardInterrupt):
         self.result = result
 
 
-def completed_records(plan: SweepPlan, out: Path, retry_failed: bool = False) -> dict[int, dict]:
-    """Point index -> marker record, for the points whose run directory is complete."""
+def completed_records(plan: SweepPlan, out: Path, retry_failed: bool = False,
+                      history: bool = False) -> dict[int, dict]:
+    """Point index -> marker record, for the points whose run directory is complete (and holds
+    the run's history, if ``history``; without it the run is done again)."""
     found: dict[int, dict] = {}
     root = Path(out) / RUNS
     if not root.is_dir():
         return found
     for p in plan.points:
         rec = read_marker(root / run_dir_name(p.case_hash), p.case_hash)
-        if rec is None or (retry_failed and rec["status"] != "ok"):
+        if rec is None or (retry_failed and rec["status"] != "ok") or (history and not rec.get("history", True)):
             continue
         found[p.index] = {**rec, "reused": True}
     return found
 
 
 def run_sweep(plan: SweepPlan, out: str | Path, *, scheduler: str | None = None, workers: int | None = None,
-              client=None, figures: bool = False, retry_failed: bool = False, overwrite: bool = False,
+              client=None, figures: bool = False, history: bool | None = None, retry_failed: bool = False,
+              overwrite: bool = False,
               progress: Callable[[SweepProgress], None] | None = None,
               check_stability: bool | Callable[[int], bool] = True,
               table_interval: float = 2.0) -> SweepResult:
@@ -121,8 +124,11 @@ def run_sweep(plan: SweepPlan, out: str | Path, *, scheduler: str | None = None,
 
     Where: ``client`` (a ``distributed.Client`` of yours), ``scheduler`` (an address), ``workers
     = 0`` (this process), or a new local cluster of ``workers`` processes (default one per
-    core). ``figures``: each run's PNG figures too. ``check_stability``: the lumped engine's
-    stability estimate before each run (or for the points where the callable says so).
+    core). Each run directory holds ``case.toml``, ``summary.json`` and the marker; ``history``
+    (default: the plan's, the sweep file's ``history``) adds the run's history (history.h5,
+    history.csv; FE: the fields), and a complete run without it is done again; ``figures`` adds
+    its PNG figures. ``check_stability``: the lumped engine's stability estimate before each
+    run (or for the points where the callable says so).
 
     ``out`` may hold this sweep already (it resumes) or an earlier one that this one extends (the
     same name and base case, every earlier run among its points). Another sweep there is
@@ -133,6 +139,7 @@ def run_sweep(plan: SweepPlan, out: str | Path, *, scheduler: str | None = None,
     :class:`SweepInterrupted` on Ctrl-C after writing the table.
     """
     t0 = time.perf_counter()
+    history = plan.history if history is None else bool(history)
     out = Path(out).resolve()
     check_out(out)
     _stale_runs(plan, out, overwrite)  # refused before anything is written (again under the lock below)
@@ -145,7 +152,7 @@ def run_sweep(plan: SweepPlan, out: str | Path, *, scheduler: str | None = None,
     executor = None
     try:
         stale = _stale_runs(plan, out, overwrite)
-        records = completed_records(plan, out, retry_failed)
+        records = completed_records(plan, out, retry_failed, history)
         reused = len(records)
         todo = [p for p in plan.points if p.index not in records]
         if todo:
@@ -157,7 +164,7 @@ def run_sweep(plan: SweepPlan, out: str | Path, *, scheduler: str | None = None,
     description = executor.description if executor is not None else "nothing to run"
     counts = {"ok": 0, "failed": 0}
     interrupted = False
-    info = {**plan.describe(), "runs": [run_dir_name(p.case_hash) for p in plan.points]}
+    info = {**plan.describe(), "history": history, "runs": [run_dir_name(p.case_hash) for p in plan.points]}
     try:
         if stale is not None:
             _remove_runs(out / RUNS, stale)
@@ -172,7 +179,8 @@ def run_sweep(plan: SweepPlan, out: str | Path, *, scheduler: str | None = None,
                  plan.name, len(plan.points), reused, len(todo), description)
         if todo:
             check = check_stability if callable(check_stability) else (lambda i: bool(check_stability))
-            tasks = [(p.index, RunSpec(p.case, p.case_hash, p.raw, p.label, check(p.index))) for p in todo]
+            tasks = [(p.index, RunSpec(p.case, p.case_hash, p.raw, p.label, check(p.index), history))
+                     for p in todo]
             stream = executor.run(tasks, str(root), figures)
             last_write = time.perf_counter()
             try:

@@ -5,6 +5,7 @@ A sweep file is TOML (docs/sweep.md)::
     name = "stick_or_slide"
     base = "seed000_reading_4p6N_340gf"    # a shipped case, or a case file (relative to this file)
     run_name = "fn{loads[0].fy}"           # optional: each run case's name, from its inputs
+    history = false                        # optional: each run's history too, not only its summary
 
     [set]                                  # the same for every run
     "integrator.duration" = "0.3 s"
@@ -32,7 +33,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal, Mapping
 
-from pydantic import BaseModel, Field, ValidationError, model_validator
+from pydantic import BaseModel, Field, StrictBool, ValidationError, model_validator
 
 from fingersim.case.fields import CaseName, Section
 from fingersim.case.io import read_toml
@@ -80,6 +81,8 @@ class SweepFile(Section):
     design: DesignSpec = Field(default_factory=DesignSpec)
     vary: dict[str, Any] = Field(default_factory=dict, description="field path -> values or range")
     plot: PlotSpec = Field(default_factory=PlotSpec)
+    history: StrictBool = Field(False, description="each run's history too (history.h5, history.csv; FE: the "
+                          "fields), besides its summary")
 
 
 @dataclass(frozen=True)
@@ -116,6 +119,7 @@ class SweepPlan:
     run_name: str | None = None
     plot: PlotSpec = field(default_factory=PlotSpec)
     base_hash: str = ""  # the base case's hash (as validated, before [set])
+    history: bool = False  # each run's history too, not only its summary (the sweep file's ``history``)
 
     def describe(self) -> dict:
         """What ``sweep.json`` records of the plan (JSON-ready)."""
@@ -234,7 +238,7 @@ def parse_sweep(data: Mapping[str, Any], source: str = "<python>", root: Path | 
                      base_source=base_source, engine=base.engine, design=kind,
                      seed=(spec.design.seed or 0) if kind in ("random", "lhs") else None,
                      fields=tuple(fields), fixed=dict(spec.set), points=tuple(points), run_name=spec.run_name,
-                     plot=spec.plot, base_hash=case_hash(base))
+                     plot=spec.plot, base_hash=case_hash(base), history=spec.history)
 
 
 def _base_case(base: Any, root: Path | None) -> tuple[BaseModel, str]:

@@ -3,8 +3,11 @@
 A run's directory is ``<out>/runs/<the first 16 hex digits of its case hash>/``:
 
     case.toml        the run's case file (``fingersim run case.toml`` runs it again)
-    summary.json, history.h5, history.csv, ...   what ``fingersim run`` writes (figures on request)
-    complete.json    the marker, written last: status, error, metrics, timings, worker, case hash
+    summary.json     the run's summary, as ``fingersim run`` writes it: the table's metrics
+    history.h5, history.csv (FE: fields/, fields.pvd)   on request (``history``), and figures
+                     (``figures``): what ``fingersim run`` writes besides
+    complete.json    the marker, written last: status, error, metrics, timings, worker, case hash,
+                     whether the history is there
 
 The directory is built under a temporary name (``runs/.tmp-<hash16>-<random>``) and renamed into
 place after its marker is written, so a directory under its hash name is always complete: a worker
@@ -70,6 +73,7 @@ class RunSpec:
     raw: dict  # the case as a case file, written to case.toml
     label: str  # the run's inputs, for logs
     check_stability: bool = True  # the lumped engine's stability estimate before the run
+    history: bool = False  # write the run's history too (history.h5, history.csv; FE: the fields)
 
 
 def run_dir_name(case_hash: str) -> str:
@@ -141,14 +145,16 @@ def execute(spec: RunSpec, root: str, figures: bool = False) -> dict:
     columns), ``engine_time`` [s] (the engine's run, from the validated case to the summary),
     ``write_time`` [s] (writing the directory: ``results_write_time``, the run's own files, and
     ``sweep_io_time``, case.toml, the marker and the rename), ``wall_time`` [s] (the whole
-    task) and ``worker``. Never raises for a failing run: the failure is the record.
+    task), ``worker`` and ``history`` (whether the run's history was written). Never raises for
+    a failing run: the failure is the record.
     """
     t0 = time.perf_counter()
     final = Path(root) / run_dir_name(spec.case_hash)
     record: dict[str, Any] = {"case_hash": spec.case_hash, "run_dir": f"{RUNS}/{final.name}",
                               "status": "failed", "error": "", "failure": "internal", "metrics": {},
                               "worker": worker_name(), "host": socket.gethostname(), "pid": os.getpid(),
-                              "fingersim_version": __version__, "engine_time": 0.0, "write_time": 0.0}
+                              "fingersim_version": __version__, "engine_time": 0.0, "write_time": 0.0,
+                              "history": spec.history}
     if case_hash(spec.case) != spec.case_hash:
         record["error"] = (f"this worker's fingersim ({__version__}) resolves the case differently from the "
                            "client's: install the same fingersim on the workers")
@@ -173,7 +179,7 @@ def execute(spec: RunSpec, root: str, figures: bool = False) -> dict:
     try:
         tmp.mkdir(parents=True)
         if res is not None:
-            res.write(tmp, figures=figures)
+            res.write(tmp, figures=figures, history=spec.history)
         t2 = time.perf_counter()
         record["results_write_time"] = t2 - t1  # what `fingersim run` writes too
         write_text(tmp / "case.toml", dumps(spec.raw, header=f"fingersim {__version__} sweep run, case hash "
@@ -205,9 +211,16 @@ def _json_default(obj):
     raise TypeError(f"{type(obj).__name__} is not JSON serialisable")
 
 
+def _rank(record: dict) -> tuple[bool, bool]:
+    """Of two complete directories of one run the better: ok over failed, then with the history
+    over without (a marker without the key is from a sweep that always wrote it)."""
+    return record["status"] == "ok", bool(record.get("history", True))
+
+
 def _commit(tmp: Path, final: Path, record: dict) -> dict:
     """Rename the finished directory into place. If another attempt of the same run got there
-    first, keep the better of the two (ok over failed) and return what is on disk.
+    first, keep the better of the two (:func:`_rank`; the first on a tie) and return what is on
+    disk.
 
     Whatever is in the run's place and is not a directory (a symbolic link, a file) was not made
     by a sweep: it is removed itself (a link, never what it points to) and the run takes its place."""
@@ -221,10 +234,11 @@ def _commit(tmp: Path, final: Path, record: dict) -> dict:
     except OSError:
         pass
     existing = read_marker(final, record["case_hash"])
-    if existing is not None and (existing["status"] == "ok" or record["status"] != "ok"):
+    if existing is not None and _rank(existing) >= _rank(record):
         shutil.rmtree(tmp, ignore_errors=True)
         return existing
     if not final.is_symlink():  # rmtree never follows a link, and neither does this
-        shutil.rmtree(final, ignore_errors=True)  # incomplete, or a failure this attempt has fixed
+        # incomplete, or a failure this attempt has fixed, or without the history this one has
+        shutil.rmtree(final, ignore_errors=True)
     os.rename(tmp, final)
     return record

@@ -65,8 +65,8 @@ def test_sweep_writes_one_row_and_one_directory_per_run(sweep_file, tmp_path):
         rec = json.loads((d / MARKER).read_text())
         assert rec["status"] == "ok" and rec["case_hash"] == row["case_hash"]
         assert json.loads((d / "summary.json").read_text())["case_hash"] == row["case_hash"]
-        assert (d / "history.h5").is_file() and (d / "history.csv").is_file()
-        assert not list(d.glob("*.png"))  # per-run figures only on request
+        # what the table needs, no more (the history and the figures on request)
+        assert sorted(x.name for x in d.iterdir()) == sorted([MARKER, "case.toml", "summary.json"])
         # case.toml is a case file that resolves to the same case
         assert case_hash(parse_case(tomllib.loads((d / "case.toml").read_text()))) == row["case_hash"]
     assert not list(out.rglob("*.part")) and not list((out / "runs").glob(".tmp-*"))
