@@ -36,12 +36,13 @@ from typing import Any, Literal, Mapping
 from pydantic import BaseModel, Field, StrictBool, ValidationError, model_validator
 
 from fingersim.case.fields import CaseName, Section
-from fingersim.case.io import read_toml
+from fingersim.case.io import ENGINES, parse_case, read_toml
 from fingersim.errors import CaseError
 from fingersim.sweep import designs
 from fingersim.sweep.paths import FieldPath, case_to_raw, resolve, set_raw
 
 MAX_POINTS = 100_000  # a larger design is almost certainly a typo in a range
+MAX_DEPTH = 16  # levels of tables and lists in a sweep file; it needs 4 (vary -> field -> range -> value)
 _PLACEHOLDER = re.compile(r"\{([^{}]+)\}")
 
 
@@ -163,6 +164,7 @@ def parse_sweep(data: Mapping[str, Any], source: str = "<python>", root: Path | 
     validated case object. Raises CaseError before anything runs."""
     from fingersim.case.io import _first_error
 
+    _check_depth(data)
     try:
         spec = SweepFile.model_validate(dict(data))
     except ValidationError as err:
@@ -254,12 +256,49 @@ def _base_case(base: Any, root: Path | None) -> tuple[BaseModel, str]:
     p = Path(base)
     if root is not None and not p.is_absolute() and (root / p).exists():
         p = root / p
-    try:
-        return load_case(p if p.exists() else base), base
-    except CaseError as err:
-        if err.field in ("case", "case file"):
+    if not p.exists():  # a shipped case, by its name
+        try:
+            return load_case(base), base
+        except CaseError as err:
             raise CaseError("base", base, err.allowed) from None
-        raise CaseError(f"base case {base}: {err.field}", err.value, err.allowed) from None
+    return _base_file(p), base
+
+
+def _base_file(path: Path) -> BaseModel:
+    """The case in the file ``path``. A file that is not a case file (a top-level key no case
+    has: say, someone's credentials) is refused by its path alone, and a key a case does not have
+    by its name alone: an error about a base file never shows what the file holds, beyond the
+    values of a case's own fields."""
+    try:
+        data = read_toml(path, "case file")
+    except CaseError as err:
+        raise CaseError("base", str(path), err.allowed) from None
+    keys = {k for model in ENGINES.values() for k in model.model_fields}
+    if any(k not in keys for k in data):
+        raise CaseError("base", str(path), "not a case file: it has top-level keys that no case has (a case's: "
+                        f"{', '.join(sorted(keys))})")
+    try:
+        return parse_case(data, str(path))
+    except CaseError as err:
+        if err.allowed == "unknown key":  # its value is not a case's: not shown
+            raise CaseError(f"base case {path}", err.field, "unknown key, not a field of the case") from None
+        raise CaseError(f"base case {path}: {err.field}", err.value, err.allowed) from None
+
+
+def _check_depth(data: Any) -> None:
+    """Refuse tables and lists nested deeper than :data:`MAX_DEPTH` (a sweep file needs 4), before
+    anything walks them recursively (validation, an error message showing a value). The error
+    names the top-level key, not the content."""
+    stack = [(v, k, 1) for k, v in data.items()] if isinstance(data, Mapping) else []
+    while stack:
+        obj, top, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            raise CaseError(str(top), f"a table or list nested more than {MAX_DEPTH} levels deep",
+                            f"at most {MAX_DEPTH} levels (a sweep file needs 4: vary -> field -> range -> value)")
+        if isinstance(obj, Mapping):
+            stack.extend((v, top, depth + 1) for v in obj.values())
+        elif isinstance(obj, (list, tuple)):
+            stack.extend((v, top, depth + 1) for v in obj)
 
 
 def _deep_check(case: BaseModel, cache: dict) -> None:
