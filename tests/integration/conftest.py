@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
+from distributed import Client
 
 BIN = Path(sys.executable).parent
 BASE = "seed000_reading_4p6N_340gf"
@@ -36,8 +37,6 @@ class ExternalCluster:
         self.workers = [subprocess.Popen([str(BIN / "dask"), "worker", self.address, "--nthreads", "1",
                                           "--no-nanny", "--name", f"w{i}", "--host", "127.0.0.1",
                                           "--local-directory", str(tmp / f"w{i}")], **kw) for i in range(n)]
-        from distributed import Client
-
         deadline = time.monotonic() + 60
         while True:
             try:

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from distributed import Client
 
 from fingersim.sweep import load_sweep, run_sweep
 from fingersim.sweep.table import read_table
@@ -109,8 +110,6 @@ def test_sweep_on_an_existing_cluster_gives_the_same_results(sweep_file, tmp_pat
 
 
 def test_killing_a_worker_mid_sweep_loses_no_run_and_runs_none_twice(sweep_file, tmp_path, external_cluster):
-    from distributed import Client
-
     cluster = external_cluster(2)
     plan = load_sweep(sweep_file(LONGER))
     killed = {}

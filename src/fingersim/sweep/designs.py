@@ -47,7 +47,7 @@ class Distribution:
             return self.a + u * (self.b - self.a)
         if self.kind == "loguniform":
             return self.a * (self.b / self.a) ** u
-        from scipy.stats import norm
+        from scipy.stats import norm  # lazy: scipy.stats takes 1.3 s to import; only normal draws need it
 
         return self.a + self.b * norm.ppf(u)
 
@@ -67,7 +67,7 @@ def unit_samples(kind: Literal["random", "lhs"], n: int, d: int, seed: int) -> n
     if kind == "random":
         u = np.random.default_rng(seed).random((n, d))
     else:
-        from scipy.stats import qmc
+        from scipy.stats import qmc  # lazy: scipy.stats takes 1.3 s to import; only lhs designs need it
 
         try:
             sampler = qmc.LatinHypercube(d=d, rng=np.random.default_rng(seed))

@@ -166,7 +166,7 @@ def _heat(table, m_col, x_col, y_col, path: Path, title: str) -> Path:
             sc = ax.scatter(xs[good], ys[good], c=code[good], cmap="viridis", s=50)
             fig.colorbar(sc, ax=ax, label=m_col)
     if text_metric:
-        from matplotlib.patches import Patch
+        from matplotlib.patches import Patch  # lazy: matplotlib (0.3 s), as pyplot() (post.figures)
 
         ax.legend(handles=[Patch(color=colors[c], label=c.replace("_", " ")) for c in cats], fontsize=7,
                   loc="best")

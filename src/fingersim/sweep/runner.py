@@ -2,17 +2,23 @@
 
 :func:`run_sweep` does, in order:
 
-1. reads the markers of the run directories already in ``out/runs/`` (a rerun of the same
-   sweep): a point whose case hash has a complete directory is taken from its marker and not
-   run again (a failed one is, with ``retry_failed``);
-2. opens the executor (:mod:`fingersim.sweep.cluster`), which checks the cluster; nothing is
-   run if it cannot be used;
-3. takes ``out``'s lock (one sweep at a time per directory), writes ``sweep.json`` and sends
-   the remaining runs; as each one finishes its record joins the table, which is rewritten
-   atomically at most every ``table_interval`` seconds and always at the end;
-4. on Ctrl-C (KeyboardInterrupt) stops sending, cancels what is queued, writes the table of
-   what finished and raises :class:`SweepInterrupted` carrying the result. Rerunning the sweep
-   does only what is missing.
+1. checks ``out`` (a directory whose ``runs`` is not a link) and what it holds: this sweep (a
+   rerun), one this sweep extends, nothing, or another sweep, which is refused unless
+   ``overwrite``; then takes ``out``'s lock (one sweep at a time per directory), opened without
+   following a link;
+2. reads the markers of the run directories already in ``out/runs/``: a point whose case hash
+   has a complete directory is taken from its marker and not run again (a failed one is, with
+   ``retry_failed``; one without its history is, with ``history``);
+3. opens the executor (:mod:`fingersim.sweep.cluster`), which checks the cluster; nothing is
+   run if it cannot be used, and a directory this call created is removed again;
+4. with ``overwrite`` deletes the other sweep's runs that are not in this one, writes
+   ``sweep.json`` and sends the remaining runs; as each one finishes its record joins the
+   table, which is rewritten atomically at most every ``table_interval`` seconds and always at
+   the end;
+5. on Ctrl-C (KeyboardInterrupt) stops sending, cancels what is queued, writes the table of
+   what finished and raises :class:`SweepInterrupted` carrying the result; each step of that
+   clean-up is done to its end even if Ctrl-C lands in it. Rerunning the sweep does only what
+   is missing.
 
 Every point of the design is one row at most: records are kept by the point's index, and a
 run's directory is committed once (:mod:`fingersim.sweep.task`), however often Dask had to start

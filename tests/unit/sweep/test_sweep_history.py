@@ -9,6 +9,7 @@ from typer.testing import CliRunner
 
 from fingersim.case import parse_case
 from fingersim.cli import app
+from fingersim.errors import CaseError
 from fingersim.sweep import load_sweep, parse_sweep, run_sweep
 from fingersim.sweep.table import read_table
 from fingersim.sweep.task import MARKER, RunSpec, execute
@@ -104,8 +105,6 @@ def test_the_sweep_file_and_the_cli_ask_for_it(sweep_file, tmp_path):
 
 @pytest.mark.parametrize("value", ['"yes"', "1"])
 def test_a_history_that_is_not_a_switch_is_refused(sweep_file, value):
-    from fingersim.errors import CaseError
-
     with pytest.raises(CaseError) as e:
         load_sweep(sweep_file(GRID, top=f"history = {value}"))
     assert e.value.field == "history"

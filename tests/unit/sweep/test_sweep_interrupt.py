@@ -10,7 +10,7 @@ import pytest
 
 import fingersim.sweep.runner as runner
 from fingersim.sweep import SweepInterrupted, load_sweep, run_sweep
-from fingersim.sweep.cluster import _interrupt_deferred
+from fingersim.sweep.cluster import InProcess, _interrupt_deferred
 from fingersim.sweep.table import read_table
 
 GRID = '[vary]\n"loads[0].fx" = ["1 N", "4 N", "6 N"]\n"loads[0].fy" = ["-200 gf", "-340 gf"]\n'
@@ -36,8 +36,6 @@ def test_ctrl_c_in_the_last_table_write_is_noted_and_the_table_still_written(swe
 
 
 def test_ctrl_c_while_the_executor_closes_is_noted(sweep_file, tmp_path, monkeypatch):
-    from fingersim.sweep.cluster import InProcess
-
     calls = []
 
     def close(self):

@@ -6,10 +6,14 @@ import tomllib
 
 import pandas as pd
 import pytest
+from distributed import Client, LocalCluster
 
+import fingersim as fs
+import fingersim.sweep.cluster as cluster_mod
 from fingersim.case import case_hash, parse_case
 from fingersim.errors import CaseError
 from fingersim.sweep import SweepInterrupted, load_sweep, run_sweep
+from fingersim.sweep.cluster import DaskExecutor
 from fingersim.sweep.table import read_meta, read_table
 from fingersim.sweep.task import MARKER, RunSpec, execute, metric_columns
 
@@ -196,8 +200,6 @@ t_release = "0.6 s"
 
 @pytest.mark.parametrize("engine", ["lumped", "fe"])
 def test_every_numeric_metric_has_a_unit(engine):
-    import fingersim as fs
-
     if engine == "lumped":
         c = fs.shipped_case("seed000_340gf")
         c = c.model_copy(update={"integrator": c.integrator.model_copy(update={"duration": 0.005})})
@@ -221,11 +223,6 @@ def test_every_numeric_metric_has_a_unit(engine):
 def test_a_task_the_cluster_could_not_run_is_a_failed_record(sweep_file, tmp_path, monkeypatch):
     """The task never raises; when Dask reports an error anyway (e.g. KilledWorker) the run is a
     failed row naming it, and the other runs are unaffected."""
-    from distributed import Client, LocalCluster
-
-    import fingersim.sweep.cluster as cluster_mod
-    from fingersim.sweep.cluster import DaskExecutor
-
     plan = load_sweep(sweep_file(GRID))
     real = cluster_mod.execute
 

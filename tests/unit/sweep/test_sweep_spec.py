@@ -5,6 +5,7 @@ import pytest
 import fingersim as fs
 from fingersim.case import case_hash
 from fingersim.errors import CaseError
+from fingersim.post.study import STUDIES
 from fingersim.sweep import load_sweep, parse_sweep, shipped_sweep_names
 from fingersim.sweep.designs import Distribution, unit_samples
 
@@ -103,8 +104,6 @@ def test_run_name_template_names_each_case(sweep_file):
 
 
 def test_the_study_sweep_gives_the_six_shipped_cases():
-    from fingersim.post.study import STUDIES
-
     plan = load_sweep("seed001_study")
     assert [p.case.name for p in plan.points] == STUDIES["seed001"]
     for p in plan.points:
