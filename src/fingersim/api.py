@@ -81,11 +81,13 @@ def run(case, progress: ProgressFn | None = None, *, check_stability: bool = Tru
     raise CaseError("engine", getattr(case, "engine", None), "allowed: lumped, fe")
 
 
-def write_files(result: Result, directory: str | Path, *, figures: bool = True) -> list[Path]:
-    """Write a result's files into ``directory`` (histories, fields, summary.json, case.toml, and
-    with ``figures`` its PNG figures). Each file atomically; :func:`write` makes the directory whole."""
+def write_files(result: Result, directory: str | Path, *, figures: bool = True,
+                history: bool = True) -> list[Path]:
+    """Write a result's files into ``directory``: summary.json, case.toml, the histories and fields
+    (unless not ``history``: a sweep keeps what its table needs) and with ``figures`` its PNG
+    figures. Each file atomically; :func:`write` makes the directory whole."""
     directory = Path(directory)
-    paths = result.write(directory)
+    paths = result.write(directory, history=history)
     if figures:
         paths += (fe_plots if isinstance(result, FEResult) else lumped_plots).figures(result, directory)
     return paths

@@ -289,14 +289,17 @@ class FEResult:
         return s
 
     # ---- writing -----------------------------------------------------------------------
-    def write(self, out: str | Path) -> list[Path]:
-        """Write history.h5, history.csv, fields/*.vtu, fields.pvd, summary.json and case.toml
-        into the directory ``out`` (figures: :func:`fingersim.post.fe_plots.figures`)."""
+    def write(self, out: str | Path, history: bool = True) -> list[Path]:
+        """Write history.h5, history.csv, fields/*.vtu, fields.pvd (without ``history``: not),
+        summary.json and case.toml into the directory ``out`` (figures:
+        :func:`fingersim.post.fe_plots.figures`)."""
         self.check()  # before any file: a bad value leaves the directory as it was
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
-        paths = [self.write_h5(out / "history.h5"), self.write_csv(out / "history.csv")]
-        paths += self.write_fields(out)
+        paths = []
+        if history:
+            paths += [self.write_h5(out / "history.h5"), self.write_csv(out / "history.csv")]
+            paths += self.write_fields(out)
         write_json(out / "summary.json", self.full_summary())
         paths.append(out / "summary.json")
         paths += write_case(out / "case.toml", self.case, self.case_hash, self.version)

@@ -59,12 +59,12 @@ class LumpedResult:
         return cols
 
     # ---- writing -----------------------------------------------------------------------
-    def write(self, out: str | Path) -> list[Path]:
-        """Write history.h5, history.csv, summary.json and case.toml into the directory ``out``
-        (figures: :func:`fingersim.post.lumped_plots.figures`)."""
+    def write(self, out: str | Path, history: bool = True) -> list[Path]:
+        """Write history.h5, history.csv (without ``history``: not), summary.json and case.toml
+        into the directory ``out`` (figures: :func:`fingersim.post.lumped_plots.figures`)."""
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
-        paths = [self.write_h5(out / "history.h5"), self.write_csv(out / "history.csv")]
+        paths = [self.write_h5(out / "history.h5"), self.write_csv(out / "history.csv")] if history else []
         write_json(out / "summary.json", self.summary)
         paths.append(out / "summary.json")
         paths += write_case(out / "case.toml", self.case, self.case_hash, self.version)

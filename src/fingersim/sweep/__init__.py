@@ -18,28 +18,8 @@ See docs/sweep.md for the file format, the designs, the outputs and the failure 
 """
 from __future__ import annotations
 
-from importlib import resources
-from pathlib import Path
-
-from fingersim.errors import CaseError
-
-
-def shipped_sweep_names() -> list[str]:
-    """The example sweeps shipped with fingersim (``src/fingersim/data/sweeps``)."""
-    root = resources.files("fingersim") / "data" / "sweeps"
-    return sorted(p.name.removesuffix(".toml") for p in root.iterdir() if p.name.endswith(".toml"))
-
-
-def shipped_sweep_path(name: str) -> Path:
-    p = Path(str(resources.files("fingersim") / "data" / "sweeps" / f"{name}.toml"))
-    if not p.exists():
-        raise CaseError("sweep file", name, f"no such file, and not a shipped sweep; shipped: "
-                        f"{', '.join(shipped_sweep_names())}")
-    return p
-
-
-from fingersim.sweep.runner import SweepInterrupted, SweepProgress, SweepResult, run_sweep  # noqa: E402
-from fingersim.sweep.spec import Point, SweepPlan, load_sweep, parse_sweep  # noqa: E402
+from fingersim.sweep.runner import SweepInterrupted, SweepProgress, SweepResult, run_sweep
+from fingersim.sweep.spec import Point, SweepPlan, load_sweep, parse_sweep, shipped_sweep_names, shipped_sweep_path
 
 __all__ = [
     "Point",

@@ -20,6 +20,7 @@ import numpy as np
 
 from fingersim.errors import CaseError
 from fingersim.post.figures import pyplot, save_png
+from fingersim.post.lumped_plots import REGIME_COLORS
 
 DEFAULT_METRIC = {"lumped": "regime", "fe": "sensors.surface.max_abs_LE22 [-]"}
 FAILED = "#999999"
@@ -78,8 +79,6 @@ def _axis(values) -> tuple[np.ndarray, list[str] | None]:
 
 
 def _categories(values) -> tuple[list[str], dict[str, str]]:
-    from fingersim.post.lumped_plots import REGIME_COLORS
-
     cats = [c for c in REGIME_COLORS if c in set(values)] + sorted(set(values) - set(REGIME_COLORS))
     cmap = pyplot().get_cmap("tab10")
     colors = {c: REGIME_COLORS.get(c, cmap(i % 10)) for i, c in enumerate(cats)}
@@ -150,7 +149,7 @@ def _heat(table, m_col, x_col, y_col, path: Path, title: str) -> Path:
         for xv, yv, c in zip(xs, ys, code):
             grid[np.searchsorted(uy, yv), np.searchsorted(ux, xv)] = c
         if text_metric:
-            from matplotlib.colors import BoundaryNorm, ListedColormap
+            from matplotlib.colors import BoundaryNorm, ListedColormap  # lazy: matplotlib, after pyplot()
 
             cmap = ListedColormap([colors[c] for c in cats])
             norm = BoundaryNorm(np.arange(len(cats) + 1) - 0.5, len(cats))
@@ -166,7 +165,7 @@ def _heat(table, m_col, x_col, y_col, path: Path, title: str) -> Path:
             sc = ax.scatter(xs[good], ys[good], c=code[good], cmap="viridis", s=50)
             fig.colorbar(sc, ax=ax, label=m_col)
     if text_metric:
-        from matplotlib.patches import Patch
+        from matplotlib.patches import Patch  # lazy: matplotlib (0.3 s), as pyplot() (post.figures)
 
         ax.legend(handles=[Patch(color=colors[c], label=c.replace("_", " ")) for c in cats], fontsize=7,
                   loc="best")

@@ -2,17 +2,23 @@
 
 :func:`run_sweep` does, in order:
 
-1. reads the markers of the run directories already in ``out/runs/`` (a rerun of the same
-   sweep): a point whose case hash has a complete directory is taken from its marker and not
-   run again (a failed one is, with ``retry_failed``);
-2. opens the executor (:mod:`fingersim.sweep.cluster`), which checks the cluster; nothing is
-   run if it cannot be used;
-3. takes ``out``'s lock (one sweep at a time per directory), writes ``sweep.json`` and sends
-   the remaining runs; as each one finishes its record joins the table, which is rewritten
-   atomically at most every ``table_interval`` seconds and always at the end;
-4. on Ctrl-C (KeyboardInterrupt) stops sending, cancels what is queued, writes the table of
-   what finished and raises :class:`SweepInterrupted` carrying the result. Rerunning the sweep
-   does only what is missing.
+1. checks ``out`` (a directory whose ``runs`` is not a link) and what it holds: this sweep (a
+   rerun), one this sweep extends, nothing, or another sweep, which is refused unless
+   ``overwrite``; then takes ``out``'s lock (one sweep at a time per directory), opened without
+   following a link;
+2. reads the markers of the run directories already in ``out/runs/``: a point whose case hash
+   has a complete directory is taken from its marker and not run again (a failed one is, with
+   ``retry_failed``; one without its history is, with ``history``);
+3. opens the executor (:mod:`fingersim.sweep.cluster`), which checks the cluster; nothing is
+   run if it cannot be used, and a directory this call created is removed again;
+4. with ``overwrite`` deletes the other sweep's runs that are not in this one, writes
+   ``sweep.json`` and sends the remaining runs; as each one finishes its record joins the
+   table, which is rewritten atomically at most every ``table_interval`` seconds and always at
+   the end;
+5. on Ctrl-C (KeyboardInterrupt) stops sending, cancels what is queued, writes the table of
+   what finished and raises :class:`SweepInterrupted` carrying the result; each step of that
+   clean-up is done to its end even if Ctrl-C lands in it. Rerunning the sweep does only what
+   is missing.
 
 Every point of the design is one row at most: records are kept by the point's index, and a
 run's directory is committed once (:mod:`fingersim.sweep.task`), however often Dask had to start
@@ -20,8 +26,12 @@ it on another worker.
 """
 from __future__ import annotations
 
+import errno
 import fcntl
+import json
 import logging
+import os
+import re
 import shutil
 import time
 from dataclasses import dataclass, field
@@ -30,13 +40,16 @@ from typing import Callable
 
 from fingersim.errors import CaseError
 from fingersim.results.io import write_json
+from fingersim.sweep.cluster import open_executor
 from fingersim.sweep.spec import SweepPlan
-from fingersim.sweep.task import RUNS, TMP_PREFIX, RunSpec, read_marker, run_dir_name
+from fingersim.sweep.table import write_table
+from fingersim.sweep.task import HASH_CHARS, RUNS, TMP_PREFIX, RunSpec, read_marker, run_dir_name
 
 log = logging.getLogger(__name__)
 
 LOCK = ".sweep.lock"
 PLAN = "sweep.json"
+_RUN_NAME = re.compile(f"[0-9a-f]{{{HASH_CHARS}}}")
 
 
 @dataclass(frozen=True)
@@ -90,22 +103,25 @@ class SweepInterrupted(KeyboardInterrupt):
         self.result = result
 
 
-def completed_records(plan: SweepPlan, out: Path, retry_failed: bool = False) -> dict[int, dict]:
-    """Point index -> marker record, for the points whose run directory is complete."""
+def completed_records(plan: SweepPlan, out: Path, retry_failed: bool = False,
+                      history: bool = False) -> dict[int, dict]:
+    """Point index -> marker record, for the points whose run directory is complete (and holds
+    the run's history, if ``history``; without it the run is done again)."""
     found: dict[int, dict] = {}
     root = Path(out) / RUNS
     if not root.is_dir():
         return found
     for p in plan.points:
         rec = read_marker(root / run_dir_name(p.case_hash), p.case_hash)
-        if rec is None or (retry_failed and rec["status"] != "ok"):
+        if rec is None or (retry_failed and rec["status"] != "ok") or (history and not rec.get("history", True)):
             continue
         found[p.index] = {**rec, "reused": True}
     return found
 
 
 def run_sweep(plan: SweepPlan, out: str | Path, *, scheduler: str | None = None, workers: int | None = None,
-              client=None, figures: bool = False, retry_failed: bool = False,
+              client=None, figures: bool = False, history: bool | None = None, retry_failed: bool = False,
+              overwrite: bool = False,
               progress: Callable[[SweepProgress], None] | None = None,
               check_stability: bool | Callable[[int], bool] = True,
               table_interval: float = 2.0) -> SweepResult:
@@ -114,42 +130,51 @@ def run_sweep(plan: SweepPlan, out: str | Path, *, scheduler: str | None = None,
 
     Where: ``client`` (a ``distributed.Client`` of yours), ``scheduler`` (an address), ``workers
     = 0`` (this process), or a new local cluster of ``workers`` processes (default one per
-    core). ``figures``: each run's PNG figures too. ``check_stability``: the lumped engine's
-    stability estimate before each run (or for the points where the callable says so).
+    core). Each run directory holds ``case.toml``, ``summary.json`` and the marker; ``history``
+    (default: the plan's, the sweep file's ``history``) adds the run's history (history.h5,
+    history.csv; FE: the fields), and a complete run without it is done again; ``figures`` adds
+    its PNG figures. ``check_stability``: the lumped engine's stability estimate before each
+    run (or for the points where the callable says so).
+
+    ``out`` may hold this sweep already (it resumes) or an earlier one that this one extends (the
+    same name and base case, every earlier run among its points). Another sweep there is
+    refused, unless ``overwrite``: then its runs that are not in this sweep are deleted and
+    those that are, and are complete, are reused.
+
     Raises CaseError (bad ``--scheduler``/``--workers``/``--out``) before anything runs, and
     :class:`SweepInterrupted` on Ctrl-C after writing the table.
     """
-    from fingersim.sweep.cluster import open_executor
-    from fingersim.sweep.table import write_table
-
     t0 = time.perf_counter()
+    history = plan.history if history is None else bool(history)
     out = Path(out).resolve()
-    if out.exists() and not out.is_dir():
-        raise CaseError("--out", str(out), "a directory (this is a file)")
-    records = completed_records(plan, out, retry_failed)
-    reused = len(records)
-    todo = [p for p in plan.points if p.index not in records]
-    existed = out.exists()
-    executor = None
-    if todo:
-        try:
-            executor = open_executor(scheduler=scheduler, workers=workers, client=client, out=out)
-        except CaseError:
-            if not existed and out.is_dir() and not any(out.iterdir()):
-                out.rmdir()
-            raise
+    check_out(out)
+    _stale_runs(plan, out, overwrite)  # refused before anything is written (again under the lock below)
+    made = _make_dirs(out)
     try:
-        out.mkdir(parents=True, exist_ok=True)
         lock = _lock(out)
-    except (CaseError, OSError):
-        if executor is not None:
-            executor.close()
+    except BaseException:
+        _unmake(out, made)
+        raise
+    executor = None
+    try:
+        stale = _stale_runs(plan, out, overwrite)
+        records = completed_records(plan, out, retry_failed, history)
+        reused = len(records)
+        todo = [p for p in plan.points if p.index not in records]
+        if todo:
+            executor = open_executor(scheduler=scheduler, workers=workers, client=client, out=out)
+    except BaseException:  # a bad --scheduler, or Ctrl-C while the cluster starts: nothing was run
+        _unlock(lock)
+        _unmake(out, made)
         raise
     description = executor.description if executor is not None else "nothing to run"
     counts = {"ok": 0, "failed": 0}
     interrupted = False
-    info = plan.describe()
+    info = {**plan.describe(), "history": history, "runs": [run_dir_name(p.case_hash) for p in plan.points]}
     try:
+        if stale is not None:
+            _remove_runs(out / RUNS, stale)
+            write_table(plan, records, out)  # the earlier sweep's table goes at once
         write_json(out / PLAN, {**info, "executor": description, "state": "running",
                                 "reused": reused, "to_run": len(todo)})
         root = out / RUNS
@@ -160,7 +185,8 @@ def run_sweep(plan: SweepPlan, out: str | Path, *, scheduler: str | None = None,
                  plan.name, len(plan.points), reused, len(todo), description)
         if todo:
             check = check_stability if callable(check_stability) else (lambda i: bool(check_stability))
-            tasks = [(p.index, RunSpec(p.case, p.case_hash, p.raw, p.label, check(p.index))) for p in todo]
+            tasks = [(p.index, RunSpec(p.case, p.case_hash, p.raw, p.label, check(p.index), history))
+                     for p in todo]
             stream = executor.run(tasks, str(root), figures)
             last_write = time.perf_counter()
             try:
@@ -183,43 +209,182 @@ def run_sweep(plan: SweepPlan, out: str | Path, *, scheduler: str | None = None,
     except KeyboardInterrupt:
         interrupted = True
     finally:
-        try:
-            if executor is not None:
-                executor.close()
-        except Exception as err:  # noqa: BLE001 - the table matters more than a clean shutdown
-            log.warning("closing the executor: %s", err)
-        finally:
-            table = write_table(plan, records, out)
-            if not interrupted or executor is None or executor.stops_workers:
-                _remove_temporaries(out / RUNS)  # no worker of ours can still be writing
-            failures = [(i, r.get("error", "")) for i, r in sorted(records.items()) if r["status"] != "ok"]
-            result = SweepResult(plan, out, records, table, counts["ok"] + counts["failed"], reused,
-                                 time.perf_counter() - t0, description, interrupted, failures)
-            write_json(out / PLAN, {**info, "executor": description,
-                                    "state": "interrupted" if interrupted else "finished",
-                                    "finished_runs": len(records), "reused": reused, "ran": result.ran,
-                                    "ok": result.ok, "failed": result.failed, "wall_time": result.wall_time})
-            _unlock(lock)
+        # Each step below is done to its end even if Ctrl-C lands in it (the CLI turns a second
+        # Ctrl-C into nothing while the sweep stops, so an interrupted step is done again once).
+        if executor is not None:
+            interrupted |= _to_the_end(executor.close, "closing the executor", tolerate=True)
+        box: dict = {}
+        interrupted |= _to_the_end(lambda: box.update(table=write_table(plan, records, out)), "writing the table")
+        if not interrupted or executor is None or executor.stops_workers:
+            interrupted |= _to_the_end(lambda: _remove_temporaries(out / RUNS), "removing temporaries",
+                                       tolerate=True)  # no worker of ours can still be writing
+        failures = [(i, r.get("error", "")) for i, r in sorted(records.items()) if r["status"] != "ok"]
+        result = SweepResult(plan, out, records, box.get("table"), counts["ok"] + counts["failed"], reused,
+                             time.perf_counter() - t0, description, interrupted, failures)
+        state = {**info, "executor": description, "state": "interrupted" if interrupted else "finished",
+                 "finished_runs": len(records), "reused": reused, "ran": result.ran, "ok": result.ok,
+                 "failed": result.failed, "wall_time": result.wall_time}
+        interrupted |= _to_the_end(lambda: write_json(out / PLAN, state), "writing sweep.json")
+        result.interrupted = interrupted
+        _unlock(lock)
     if interrupted:
         raise SweepInterrupted(result)
     return result
 
 
-def _lock(out: Path):
-    fh = open(out / LOCK, "a+")
+def check_out(out: Path) -> None:
+    """``out`` can hold a sweep: a directory (or nothing yet) whose ``runs/`` is a directory of
+    its own. A symbolic link planted at ``runs`` would make the workers write, and an overwrite
+    delete, wherever it points: refused. Raises CaseError on ``--out``."""
+    if out.exists() and not out.is_dir():
+        raise CaseError("--out", str(out), "a directory (this is a file)")
+    runs = out / RUNS
+    if runs.is_symlink():
+        raise CaseError("--out", str(out), f"its {RUNS} is a symbolic link; a sweep writes its runs into a "
+                        f"directory of its own: remove the link, or choose another --out")
+    if runs.exists() and not runs.is_dir():
+        raise CaseError("--out", str(out), f"its {RUNS} is a file, not the directory of a sweep's runs")
+
+
+def _stale_runs(plan: SweepPlan, out: Path, overwrite: bool) -> list[str] | None:
+    """What an earlier sweep in ``out`` leaves that this one would not account for.
+
+    None when ``out`` holds no sweep, this one, or one this one extends (the same name and base
+    case, and every run directory in ``runs/`` among this sweep's points). Otherwise, without
+    ``overwrite``, a CaseError on ``--out`` saying what is there; with it, the names of the run
+    directories to delete (those not in this sweep)."""
+    ours = {run_dir_name(p.case_hash) for p in plan.points}
+    on_disk = _run_entries(out / RUNS)
+    theirs = set(on_disk)
+    info, why = _recorded(out)
+    if info is not None:
+        theirs |= {r for r in info.get("runs", []) if isinstance(r, str)}
+        name, base = info.get("name"), info.get("base_hash")
+        n = info.get("points", len(theirs))
+        if name != plan.name:
+            why = f"holds another sweep ({name!r}, {n} runs; this one is {plan.name!r})"
+        elif base not in (None, plan.base_hash):
+            why = f"holds another sweep of {name!r} (on another base case, {n} runs)"
+        elif theirs - ours:
+            why = (f"holds another sweep of {name!r} ({n} runs, {len(theirs - ours)} of them not in this "
+                   f"one)")
+    elif why is None and theirs - ours:
+        why = f"holds {len(theirs - ours)} run directories of another sweep, and no {PLAN}"
+    if why is None:
+        return None
+    if not overwrite:
+        raise CaseError("--out", str(out), f"{why}: --overwrite replaces it (its runs that are not in this sweep "
+                        "are deleted), or choose another --out")
+    log.info("--out %s %s: replaced (--overwrite)", out, why)
+    return sorted(set(on_disk) - ours)
+
+
+def _recorded(out: Path) -> tuple[dict | None, str | None]:
+    """``out``'s sweep.json as (its content, None); (None, why) when a sweep has been there but
+    cannot be told (sweep.json unreadable, a link, or absent beside a table); (None, None) when
+    no sweep has been there."""
+    path = out / PLAN
+    if not path.is_symlink() and not path.exists():
+        if any((out / f).exists() or (out / f).is_symlink() for f in ("results.parquet", "results.csv")):
+            return None, f"holds a sweep's table but no {PLAN} to tell which sweep"
+        return None, None
     try:
-        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_CLOEXEC)
+        with os.fdopen(fd, encoding="utf-8") as fh:
+            info = json.load(fh)
+    except (OSError, ValueError):
+        info = None
+    if not isinstance(info, dict) or not isinstance(info.get("name"), str):
+        return None, f"holds a {PLAN} that is not one a sweep wrote"  # never its content
+    return info, None
+
+
+def _run_entries(root: Path) -> list[str]:
+    """The names in ``runs/`` that are run directories (or stand where one would)."""
+    if not root.is_dir():
+        return []
+    return [d.name for d in root.iterdir() if _RUN_NAME.fullmatch(d.name)]
+
+
+def _remove_runs(root: Path, names: list[str]) -> None:
+    """Delete the run directories ``names`` of ``root`` (a link or a file there: itself only)."""
+    for name in names:
+        d = root / name
+        if d.is_symlink() or not d.is_dir():
+            d.unlink(missing_ok=True)
+        else:
+            shutil.rmtree(d)
+    if names:
+        log.info("removed %d run directories of an earlier sweep from %s", len(names), root)
+
+
+def _make_dirs(out: Path) -> list[Path]:
+    """Create ``out`` (and its missing parents); return the directories created, outermost first."""
+    missing = []
+    p = out
+    while not p.exists() and not p.is_symlink() and p != p.parent:
+        missing.append(p)
+        p = p.parent
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise CaseError("--out", str(out), f"cannot be created ({err.strerror or err})") from None
+    return missing[::-1]
+
+
+def _unmake(out: Path, made: list[Path]) -> None:
+    """Undo :func:`_make_dirs` for a sweep that stopped before any run: remove what it created."""
+    if not made:
+        return
+    (out / LOCK).unlink(missing_ok=True)
+    for d in reversed(made):
+        try:
+            d.rmdir()
+        except OSError:  # not empty: something else was put there meanwhile
+            return
+
+
+def _lock(out: Path) -> int:
+    """Take ``out/.sweep.lock`` (one sweep at a time per directory). The file is opened without
+    following a symbolic link: a planted link must not create or truncate what it points to."""
+    try:
+        fd = os.open(out / LOCK, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, 0o666)
+    except OSError as err:
+        if err.errno == errno.ELOOP:
+            raise CaseError("--out", str(out), f"its {LOCK} is a symbolic link, not the sweep's lock file: "
+                            "remove it") from None
+        raise CaseError("--out", str(out), f"cannot be written ({err.strerror or err})") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:
-        fh.close()
+        os.close(fd)
         raise CaseError("--out", str(out), "another sweep is running in this directory") from None
-    return fh
+    return fd
 
 
-def _unlock(fh) -> None:
-    try:
-        fcntl.flock(fh, fcntl.LOCK_UN)
-    finally:
-        fh.close()
+def _unlock(fd: int) -> None:
+    os.close(fd)  # releases the lock
+
+
+def _to_the_end(step: Callable[[], object], what: str, tolerate: bool = False) -> bool:
+    """Do ``step`` even if Ctrl-C lands in it: if it does, the step is started again (once) and
+    True is returned, so that the sweep reports the interrupt after finishing its clean-up.
+    ``tolerate``: an error is logged, not raised (the table matters more than a clean shutdown)."""
+    interrupted = False
+    for attempt in range(2):
+        try:
+            step()
+            return interrupted
+        except KeyboardInterrupt:
+            interrupted = True
+            if attempt:
+                raise
+        except Exception as err:  # noqa: BLE001 - only with tolerate
+            if not tolerate:
+                raise
+            log.warning("%s: %s", what, err)
+            return interrupted
+    return interrupted
 
 
 def _remove_temporaries(root: Path) -> None:
@@ -227,5 +392,9 @@ def _remove_temporaries(root: Path) -> None:
     if not root.is_dir():
         return
     for d in root.iterdir():
-        if d.name.startswith(TMP_PREFIX) and d.is_dir():
+        if not d.name.startswith(TMP_PREFIX):
+            continue
+        if d.is_symlink():  # not one of ours: the link goes, never what it points to
+            d.unlink()
+        elif d.is_dir():
             shutil.rmtree(d, ignore_errors=True)

@@ -5,6 +5,7 @@ A sweep file is TOML (docs/sweep.md)::
     name = "stick_or_slide"
     base = "slide_reading_4p6N_340gf"    # a shipped case, or a case file (relative to this file)
     run_name = "fn{loads[0].fy}"           # optional: each run case's name, from its inputs
+    history = false                        # optional: each run's history too, not only its summary
 
     [set]                                  # the same for every run
     "integrator.duration" = "0.3 s"
@@ -29,12 +30,16 @@ import copy
 import math
 import re
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 from typing import Any, Literal, Mapping
 
 from pydantic import BaseModel, Field, ValidationError, model_validator
 
-from fingersim.case.fields import CaseName, Integer, Text
+from fingersim.case.fields import CaseName, Flag, Integer, Text
+from fingersim.api import check
+from fingersim.case import LumpedCase
+from fingersim.case.io import case_hash, load_case, parse_case, resolve_case_path
 from fingersim.case.paths import FieldPath, resolve, set_value, to_document
 from fingersim.case.section import Section, validation_error
 from fingersim.case.toml import read_toml
@@ -81,6 +86,8 @@ class SweepFile(Section):
     design: DesignSpec = Field(default_factory=DesignSpec)
     vary: dict[str, Any] = Field(default_factory=dict, description="field path -> values or range")
     plot: PlotSpec = Field(default_factory=PlotSpec)
+    history: Flag = Field(False, description="each run's history too (history.h5, history.csv; FE: the "
+                          "fields), besides its summary")
 
 
 @dataclass(frozen=True)
@@ -116,13 +123,15 @@ class SweepPlan:
     points: tuple[Point, ...]
     run_name: str | None = None
     plot: PlotSpec = field(default_factory=PlotSpec)
+    base_hash: str = ""  # the base case's hash (as validated, before [set])
+    history: bool = False  # each run's history too, not only its summary (the sweep file's ``history``)
 
     def describe(self) -> dict:
         """What ``sweep.json`` records of the plan (JSON-ready)."""
         return {
             "name": self.name, "description": self.description, "source": self.source,
-            "base": self.base_source, "base_name": self.base_name, "engine": self.engine,
-            "design": self.design, "seed": self.seed, "points": len(self.points),
+            "base": self.base_source, "base_name": self.base_name, "base_hash": self.base_hash,
+            "engine": self.engine, "design": self.design, "seed": self.seed, "points": len(self.points),
             "inputs": [{"path": f.text, "column": f.column, "unit": f.unit, "dimension": f.dimension}
                        for f in self.fields],
             "set": {k: _jsonable(v) for k, v in self.fixed.items()},
@@ -142,12 +151,24 @@ def _text(v: Any) -> str:
 # reading
 # ---------------------------------------------------------------------------------------------
 
+def shipped_sweep_names() -> list[str]:
+    """The example sweeps shipped with fingersim (``src/fingersim/data/sweeps``)."""
+    root = resources.files("fingersim") / "data" / "sweeps"
+    return sorted(p.name.removesuffix(".toml") for p in root.iterdir() if p.name.endswith(".toml"))
+
+
+def shipped_sweep_path(name: str) -> Path:
+    p = Path(str(resources.files("fingersim") / "data" / "sweeps" / f"{name}.toml"))
+    if "/" in name or not p.is_file():
+        raise CaseError("sweep file", name, f"no such file, and not a shipped sweep; shipped: "
+                        f"{', '.join(shipped_sweep_names())}")
+    return p
+
+
 def load_sweep(path: str | Path) -> SweepPlan:
     """Read and validate a sweep file, and every case it will run. Raises CaseError."""
     p = Path(path)
-    if not p.exists() and p.suffix != ".toml":
-        from fingersim.sweep import shipped_sweep_path
-
+    if not p.exists() and p.suffix != ".toml" and "/" not in str(path):
         p = shipped_sweep_path(str(path))
     data = read_toml(p, "sweep file")
     data.setdefault("name", p.stem)
@@ -164,8 +185,6 @@ def parse_sweep(data: Mapping[str, Any], source: str = "<python>", root: Path | 
     base, base_source = _base_case(spec.base, root)
     _deep_check(base, {})
     base_raw = to_document(base)
-    from fingersim.case import case_hash, parse_case
-
     try:
         again = parse_case(copy.deepcopy(base_raw), "<base>")
     except CaseError as err:  # a case built in Python that no case file can express
@@ -232,7 +251,7 @@ def parse_sweep(data: Mapping[str, Any], source: str = "<python>", root: Path | 
                      base_source=base_source, engine=base.engine, design=kind,
                      seed=(spec.design.seed or 0) if kind in ("random", "lhs") else None,
                      fields=tuple(fields), fixed=dict(spec.set), points=tuple(points), run_name=spec.run_name,
-                     plot=spec.plot)
+                     plot=spec.plot, base_hash=case_hash(base), history=spec.history)
 
 
 def _base_case(base: Any, root: Path | None) -> tuple[BaseModel, str]:
@@ -243,17 +262,27 @@ def _base_case(base: Any, root: Path | None) -> tuple[BaseModel, str]:
         return base, getattr(base, "name", "<case>")
     if not isinstance(base, str) or not base.strip():
         raise CaseError("base", base, "a shipped case name or a case file path")
-    from fingersim.api import load_case
-
     p = Path(base)
     if root is not None and not p.is_absolute() and (root / p).exists():
         p = root / p
-    try:
-        return load_case(p if p.exists() else base), base
-    except CaseError as err:
-        if err.field in ("case", "case file"):
+    if not p.exists():  # a shipped case, by its name
+        try:
+            return load_case(resolve_case_path(base)), base
+        except CaseError as err:
             raise CaseError("base", base, err.allowed) from None
-        raise CaseError(f"base case {base}: {err.field}", err.value, err.allowed) from None
+    return _base_file(p), base
+
+
+def _base_file(path: Path) -> BaseModel:
+    """The case in the file ``path`` (:func:`fingersim.case.io.load_case`: a file that is no case
+    file is refused by its path alone, and an unknown key by its name alone, so that an error
+    about a base file never shows what the file holds beyond a case's own fields)."""
+    try:
+        return load_case(path)
+    except CaseError as err:
+        if err.field == "case file":
+            raise CaseError("base", str(path), err.allowed) from None
+        raise CaseError(f"base case {path}: {err.field}", err.value, err.allowed) from None
 
 
 def _deep_check(case: BaseModel, cache: dict) -> None:
@@ -261,23 +290,14 @@ def _deep_check(case: BaseModel, cache: dict) -> None:
     on the plane (lumped), the material exists and is Drucker-stable and the geometry can be
     meshed (FE). Cached across a sweep's points on what the checks read (the network, the
     contact, the loaded nodes; the material and the geometry), so that a sweep over load
-    magnitudes builds its model once."""
-    from fingersim.case import LumpedCase
-
+    magnitudes builds its model once (:func:`fingersim.api.check`)."""
     if isinstance(case, LumpedCase):
         key = (case.model.model_dump_json(), case.contact.model_dump_json(), repr([ld.node for ld in case.loads]))
-        if key not in cache:
-            from fingersim.model.lumped import build_lumped_model
-
-            build_lumped_model(case)
-            cache[key] = True
     else:
         key = case.material.model_dump_json() + case.geometry.model_dump_json()
-        if key not in cache:
-            from fingersim.model.fe.build import check_case
-
-            check_case(case)
-            cache[key] = True
+    if key not in cache:
+        check(case)
+        cache[key] = True
 
 
 def _design(spec: SweepFile, fields: list[tuple[FieldPath, Any]], kind: str) -> list[tuple]:

@@ -3,8 +3,11 @@
 A run's directory is ``<out>/runs/<the first 16 hex digits of its case hash>/``:
 
     case.toml        the run's case file (``fingersim run case.toml`` runs it again)
-    summary.json, history.h5, history.csv, ...   what ``fingersim run`` writes (figures on request)
-    complete.json    the marker, written last: status, error, metrics, timings, worker, case hash
+    summary.json     the run's summary, as ``fingersim run`` writes it: the table's metrics
+    history.h5, history.csv (FE: fields/, fields.pvd)   on request (``history``), and figures
+                     (``figures``): what ``fingersim run`` writes besides
+    complete.json    the marker, written last: status, error, metrics, timings, worker, case hash,
+                     whether the history is there
 
 The directory is built under a temporary name (``runs/.tmp-<hash16>-<random>``) and renamed into
 place after its marker is written, so a directory under its hash name is always complete: a worker
@@ -33,8 +36,14 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
+from distributed import get_worker
 from pydantic import BaseModel
 
+from fingersim._version import __version__
+from fingersim.api import run, write_files
+from fingersim.case import case_hash
+from fingersim.case.toml import dumps
+from fingersim.errors import CaseError, SimulationError
 from fingersim.results.io import write_text
 
 log = logging.getLogger(__name__)
@@ -64,6 +73,7 @@ class RunSpec:
     raw: dict  # the case as a case file, written to case.toml
     label: str  # the run's inputs, for logs
     check_stability: bool = True  # the lumped engine's stability estimate before the run
+    history: bool = False  # write the run's history too (history.h5, history.csv; FE: the fields)
 
 
 def run_dir_name(case_hash: str) -> str:
@@ -73,17 +83,23 @@ def run_dir_name(case_hash: str) -> str:
 def worker_name() -> str:
     """The Dask worker's address, or ``local:<pid>`` outside a Dask worker."""
     try:
-        from distributed import get_worker
-
         return get_worker().address
-    except (ImportError, ValueError):
+    except ValueError:
         return f"local:{os.getpid()}"
 
 
 def read_marker(run_dir: Path, case_hash: str | None = None) -> dict | None:
-    """The marker's record if ``run_dir`` is complete (and holds ``case_hash``), else None."""
+    """The marker's record if ``run_dir`` is complete (and holds ``case_hash``), else None.
+
+    A sweep makes its run directories and markers itself: a run directory or a marker that is
+    a symbolic link is not one of them, so it is not complete (and is never read through)."""
+    run_dir = Path(run_dir)
     try:
-        rec = json.loads((Path(run_dir) / MARKER).read_text(encoding="utf-8"))
+        if run_dir.is_symlink():
+            return None
+        fd = os.open(run_dir / MARKER, os.O_RDONLY | os.O_NOFOLLOW | os.O_CLOEXEC)
+        with os.fdopen(fd, encoding="utf-8") as fh:
+            rec = json.loads(fh.read())
     except (OSError, ValueError):
         return None
     if not isinstance(rec, dict) or rec.get("status") not in ("ok", "failed"):
@@ -129,26 +145,22 @@ def execute(spec: RunSpec, root: str, figures: bool = False) -> dict:
     columns), ``engine_time`` [s] (the engine's run, from the validated case to the summary),
     ``write_time`` [s] (writing the directory: ``results_write_time``, the run's own files, and
     ``sweep_io_time``, case.toml, the marker and the rename), ``wall_time`` [s] (the whole
-    task) and ``worker``. Never raises for a failing run: the failure is the record.
+    task), ``worker`` and ``history`` (whether the run's history was written). Never raises for
+    a failing run: the failure is the record.
     """
-    from fingersim import __version__
-    from fingersim.case import case_hash
-    from fingersim.errors import CaseError, SimulationError
-
     t0 = time.perf_counter()
     final = Path(root) / run_dir_name(spec.case_hash)
     record: dict[str, Any] = {"case_hash": spec.case_hash, "run_dir": f"{RUNS}/{final.name}",
                               "status": "failed", "error": "", "failure": "internal", "metrics": {},
                               "worker": worker_name(), "host": socket.gethostname(), "pid": os.getpid(),
-                              "fingersim_version": __version__, "engine_time": 0.0, "write_time": 0.0}
+                              "fingersim_version": __version__, "engine_time": 0.0, "write_time": 0.0,
+                              "history": spec.history}
     if case_hash(spec.case) != spec.case_hash:
         record["error"] = (f"this worker's fingersim ({__version__}) resolves the case differently from the "
                            "client's: install the same fingersim on the workers")
         return _finish(record, t0)
     res = None
     try:
-        from fingersim.api import run, write_files
-
         res = run(spec.case, check_stability=spec.check_stability)
         record.update(status="ok", failure="none", metrics=metric_columns(res.summary))
     except SimulationError as err:
@@ -167,11 +179,9 @@ def execute(spec: RunSpec, root: str, figures: bool = False) -> dict:
     try:
         tmp.mkdir(parents=True)
         if res is not None:
-            write_files(res, tmp, figures=figures)
+            write_files(res, tmp, figures=figures, history=spec.history)
         t2 = time.perf_counter()
         record["results_write_time"] = t2 - t1  # what `fingersim run` writes too
-        from fingersim.case.toml import dumps
-
         write_text(tmp / "case.toml", dumps(spec.raw, header=f"fingersim {__version__} sweep run, case hash "
                                             f"{spec.case_hash}\n{spec.label}"))
         record["write_time"] = time.perf_counter() - t1
@@ -201,18 +211,34 @@ def _json_default(obj):
     raise TypeError(f"{type(obj).__name__} is not JSON serialisable")
 
 
+def _rank(record: dict) -> tuple[bool, bool]:
+    """Of two complete directories of one run the better: ok over failed, then with the history
+    over without (a marker without the key is from a sweep that always wrote it)."""
+    return record["status"] == "ok", bool(record.get("history", True))
+
+
 def _commit(tmp: Path, final: Path, record: dict) -> dict:
     """Rename the finished directory into place. If another attempt of the same run got there
-    first, keep the better of the two (ok over failed) and return what is on disk."""
+    first, keep the better of the two (:func:`_rank`; the first on a tie) and return what is on
+    disk.
+
+    Whatever is in the run's place and is not a directory (a symbolic link, a file) was not made
+    by a sweep: it is removed itself (a link, never what it points to) and the run takes its place."""
+    if final.is_symlink() or (final.exists() and not final.is_dir()):
+        log.warning("%s is not a run directory (a %s): removing it", final,
+                    "symbolic link" if final.is_symlink() else "file")
+        final.unlink()
     try:
         os.rename(tmp, final)
         return record
     except OSError:
         pass
     existing = read_marker(final, record["case_hash"])
-    if existing is not None and (existing["status"] == "ok" or record["status"] != "ok"):
+    if existing is not None and _rank(existing) >= _rank(record):
         shutil.rmtree(tmp, ignore_errors=True)
         return existing
-    shutil.rmtree(final, ignore_errors=True)  # incomplete, or a failure this attempt has fixed
+    if not final.is_symlink():  # rmtree never follows a link, and neither does this
+        # incomplete, or a failure this attempt has fixed, or without the history this one has
+        shutil.rmtree(final, ignore_errors=True)
     os.rename(tmp, final)
     return record

@@ -6,10 +6,14 @@ import tomllib
 
 import pandas as pd
 import pytest
+from distributed import Client, LocalCluster
 
+import fingersim as fs
+import fingersim.sweep.cluster as cluster_mod
 from fingersim.case import case_hash, parse_case
 from fingersim.errors import CaseError
 from fingersim.sweep import SweepInterrupted, load_sweep, run_sweep
+from fingersim.sweep.cluster import DaskExecutor
 from fingersim.sweep.table import read_meta, read_table
 from fingersim.sweep.task import MARKER, RunSpec, execute, metric_columns
 
@@ -65,8 +69,8 @@ def test_sweep_writes_one_row_and_one_directory_per_run(sweep_file, tmp_path):
         rec = json.loads((d / MARKER).read_text())
         assert rec["status"] == "ok" and rec["case_hash"] == row["case_hash"]
         assert json.loads((d / "summary.json").read_text())["case_hash"] == row["case_hash"]
-        assert (d / "history.h5").is_file() and (d / "history.csv").is_file()
-        assert not list(d.glob("*.png"))  # per-run figures only on request
+        # what the table needs, no more (the history and the figures on request)
+        assert sorted(x.name for x in d.iterdir()) == sorted([MARKER, "case.toml", "summary.json"])
         # case.toml is a case file that resolves to the same case
         assert case_hash(parse_case(tomllib.loads((d / "case.toml").read_text()))) == row["case_hash"]
     assert not list(out.rglob("*.part")) and not list((out / "runs").glob(".tmp-*"))
@@ -97,7 +101,8 @@ def test_rerun_skips_complete_runs_and_runs_only_new_points(sweep_file, tmp_path
     out = tmp_path / "out"
     run_sweep(load_sweep(sweep_file(GRID)), out, workers=0)
     before = markers(out)
-    bigger = load_sweep(sweep_file(GRID.replace('"6 N"]', '"6 N", "7 N"]'), name="bigger.toml"))
+    # the same sweep (by its name and base case) with one more value: an extension
+    bigger = load_sweep(sweep_file(GRID.replace('"6 N"]', '"6 N", "7 N"]'), name="bigger.toml", top='name = "sweep"'))
     res = run_sweep(bigger, out, workers=0)
     assert (res.ran, res.reused) == (2, 6)
     after = markers(out)
@@ -195,8 +200,6 @@ t_release = "0.6 s"
 
 @pytest.mark.parametrize("engine", ["lumped", "fe"])
 def test_every_numeric_metric_has_a_unit(engine):
-    import fingersim as fs
-
     if engine == "lumped":
         c = fs.shipped_case("slide_340gf")
         c = c.model_copy(update={"integrator": c.integrator.model_copy(update={"duration": 0.005})})
@@ -215,3 +218,25 @@ def test_every_numeric_metric_has_a_unit(engine):
         assert cols["sensors.surface.max_abs_LE22 [-]"] == m["max_abs_LE22"]
         assert cols["sensors.surface.recovery.release.t_ref [s]"] == pytest.approx(0.6)
         assert cols["max_plate_RF2 [N]"] == pytest.approx(2.0)
+
+
+def test_a_task_the_cluster_could_not_run_is_a_failed_record(sweep_file, tmp_path, monkeypatch):
+    """The task never raises; when Dask reports an error anyway (e.g. KilledWorker) the run is a
+    failed row naming it, and the other runs are unaffected."""
+    plan = load_sweep(sweep_file(GRID))
+    real = cluster_mod.execute
+
+    def flaky(spec, root, figures=False):
+        if spec.case_hash == plan.points[1].case_hash:
+            raise RuntimeError("the cluster lost it")
+        return real(spec, root, figures)
+
+    monkeypatch.setattr(cluster_mod, "execute", flaky)  # threads of this process: the same module
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address="127.0.0.1:0") as lc, \
+            Client(lc) as client:
+        ex = DaskExecutor(client, owns_client=False)
+        tasks = [(p.index, RunSpec(p.case, p.case_hash, p.raw, p.label, False)) for p in plan.points[:3]]
+        recs = dict(ex.run(tasks, str(tmp_path / "runs"), False))
+    assert sorted(recs) == [0, 1, 2]
+    assert recs[1]["status"] == "failed" and recs[1]["error"] == "RuntimeError: the cluster lost it"
+    assert recs[0]["status"] == recs[2]["status"] == "ok"
