@@ -87,8 +87,3 @@ def sweep_file(tmp_path):
         return p
     return make
 
-
-def fingersim(*args, timeout=180, **kw):
-    """The real console entry point in a subprocess."""
-    return subprocess.run([sys.executable, "-m", "fingersim.cli", *map(str, args)], capture_output=True, text=True,
-                          timeout=timeout, **kw)

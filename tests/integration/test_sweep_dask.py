@@ -20,7 +20,13 @@ from fingersim.sweep import load_sweep, run_sweep
 from fingersim.sweep.table import read_table
 from fingersim.sweep.task import MARKER
 
-from conftest import fingersim
+
+
+def fingersim(*args, timeout=180, **kw):
+    """The real console entry point in a subprocess."""
+    return subprocess.run([sys.executable, "-m", "fingersim.cli", *map(str, args)], capture_output=True, text=True,
+                          timeout=timeout, **kw)
+
 
 # bookkeeping that differs between any two runs of the same case
 VOLATILE = ["engine_time [s]", "write_time [s]", "wall_time [s]", "worker", "reused", "us_per_step [us]"]

@@ -223,10 +223,14 @@ def test_a_file_that_is_not_a_case_is_never_echoed(tmp_path):
         load_case(p)
     assert secret not in str(ei.value) and "not a case file" in str(ei.value)
     q = tmp_path / "typo.toml"
-    q.write_text(f'name = "x"\npasword = "{secret}"\n')
+    q.write_text(f'name = "x"\npasword = "{secret}"\n[[loads]]\nnode = "s3"\nfx = "1 N"\n')
     with pytest.raises(CaseError) as ei:
         load_case(q)
     assert secret not in str(ei.value) and ei.value.field == "pasword" and "unknown key" in str(ei.value)
+    q.write_text(f'name = "prod"\npassword = "{secret}"\n')  # a name is no case: not even the key is named
+    with pytest.raises(CaseError) as ei:
+        load_case(q)
+    assert secret not in str(ei.value) and "password" not in str(ei.value) and "not a case file" in str(ei.value)
     with pytest.raises(CaseError) as ei:
         load_material(p)
     assert secret not in str(ei.value) and "not a material file" in str(ei.value)

@@ -17,6 +17,9 @@ from fingersim.errors import CaseError
 
 ENGINES: dict[str, type[BaseModel]] = {"lumped": LumpedCase, "fe": FECase}
 CASE_KEYS = frozenset().union(*(cls.model_fields for cls in ENGINES.values()))
+# what marks a document as a case: the engine, or one of the cases' tables (name and description
+# are words any file may hold)
+CASE_MARKS = frozenset({"engine"} | {k for k in CASE_KEYS if k not in ("name", "description")})
 
 
 def parse_case(data: dict[str, Any], source: str = "<dict>") -> BaseModel:
@@ -33,14 +36,16 @@ def parse_case(data: dict[str, Any], source: str = "<dict>") -> BaseModel:
 
 
 def check_case_document(doc: dict[str, Any], path: str) -> None:
-    """A document that is no case at all (empty, or none of its top-level keys is a case key) is
-    refused as a whole, naming the file only: its content is never echoed (it may be anything)."""
+    """A document that is no case at all (empty, or with neither ``engine`` nor any of a case's
+    tables) is refused as a whole, naming the file only: its content is never echoed (it may be
+    anything, someone's credentials say). In a document that is a case an unknown key is named,
+    its value never shown (:func:`fingersim.case.section.validation_error`)."""
     if not doc:
         raise CaseError("case file", path, "is empty (`fingersim show CASE --toml` prints a complete case to "
                         "start from)")
-    if not set(doc) & CASE_KEYS:
-        raise CaseError("case file", path, f"not a case file: none of its top-level keys is a case key "
-                        f"({', '.join(sorted(CASE_KEYS))})")
+    if not set(doc) & CASE_MARKS:
+        raise CaseError("case file", path, f"not a case file: it has neither engine nor any of a case's tables "
+                        f"({', '.join(sorted(CASE_MARKS - {'engine'}))})")
 
 
 def document_kind(doc: dict[str, Any]) -> str:

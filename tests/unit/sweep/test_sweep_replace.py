@@ -52,7 +52,7 @@ def test_a_different_sweep_is_refused_before_anything_is_written(sweep_file, ear
     renamed = load_sweep(sweep_file(A, name="c.toml", top='name = "renamed"'))
     with pytest.raises(CaseError, match="holds another sweep \\('sweep', 3 runs; this one is 'renamed'\\)"):
         run_sweep(renamed, earlier, workers=0)
-    rebased = load_sweep(sweep_file(A, name="d.toml", top='name = "sweep"', base="seed000_reading_4p6N_280gf"))
+    rebased = load_sweep(sweep_file(A, name="d.toml", top='name = "sweep"', base="slide_reading_4p6N_280gf"))
     with pytest.raises(CaseError, match="on another base case"):
         run_sweep(rebased, earlier, workers=0)
     assert snapshot(earlier) == before
@@ -117,7 +117,7 @@ def test_the_cli_refuses_in_one_line_and_overwrites_on_request(sweep_file, earli
 
 def test_a_map_with_other_points_does_not_replace_the_earlier_map(tmp_path):
     out = tmp_path / "map"
-    common = ["map", "seed000_340gf", "--duration", "5 ms", "--workers", "0", "--out", str(out)]
+    common = ["map", "slide_340gf", "--duration", "5 ms", "--workers", "0", "--out", str(out)]
     r = runner.invoke(app, [*common, "--n", "3"], env={"COLUMNS": "300"})
     assert r.exit_code == 0, r.output
     before = snapshot(out)
@@ -139,8 +139,8 @@ def test_a_map_with_other_points_does_not_replace_the_earlier_map(tmp_path):
 
 def test_a_study_does_not_replace_another_sweep(sweep_file, earlier):
     before = snapshot(earlier)
-    r = runner.invoke(app, ["study", "seed001", "--quick", "--workers", "0", "--out", str(earlier)],
+    r = runner.invoke(app, ["study", "skin_recovery", "--quick", "--workers", "0", "--out", str(earlier)],
                       env={"COLUMNS": "300"})
     assert r.exit_code == 2, r.output
-    assert "holds another sweep ('sweep', 3 runs; this one is 'seed001_study')" in one_line(r.stderr)
+    assert "holds another sweep ('sweep', 3 runs; this one is 'skin_recovery')" in one_line(r.stderr)
     assert snapshot(earlier) == before
