@@ -1,8 +1,9 @@
 """Case schema of the lumped (spring-mass) finger.
 
 Every dimensional value carries its unit in the file (``"31900 N/m"``); after validation every
-field holds SI floats. Defaults reproduce the seed's finger (seed 000, Table 1, and the 3 x 5
-lattice reading of its missing Fig. 1c; see docs/lumped.md).
+field holds SI floats. Defaults reproduce the finger of the lumped-finger paper ("Analysis method for finger-machine
+non-smooth contact considering flexibility of skin", extended abstract): its Table 1, and our
+3 x 5 lattice where its Fig. 1c is not available (see docs/lumped.md).
 """
 from __future__ import annotations
 
@@ -138,7 +139,7 @@ class Integrator(Section):
 
     scheme: Literal["moreau_rk4", "theta_moreau_jean"] = Field(
         "theta_moreau_jean",
-        description="moreau_rk4: the seed's split (contact nodes Moreau, others RK4); "
+        description="moreau_rk4: the lumped-finger paper's split (contact nodes Moreau, others RK4); "
         "theta_moreau_jean: monolithic")
     theta: Real = Field(0.5, ge=0, le=1, description="theta of theta-Moreau-Jean [-]")
     dt: Quantity("time", gt=0) = Field("0.1 ms", description="time step [s]")

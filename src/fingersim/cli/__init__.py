@@ -401,7 +401,8 @@ def materials_show(
         out: Optional[Path] = typer.Option(None, "--out", "-o", help="figure directory [default: results/materials]"),
         stress: str = typer.Option("-0.2 MPa", help="peak nominal stress of the creep test, with its unit (< 0: compression)"),
         figures: bool = typer.Option(True, help="write the PNG figures")) -> None:
-    """Print a material's parameters with units; write its uniaxial curves and its creep under the seed's history."""
+    """Print a material's parameters with units; write its uniaxial curves and its creep under the load history of
+    Cabibihan et al. 2016 (ramp 0-1 s, hold to 6 s, release by 7 s, free to 17 s)."""
     from fingersim.post.material_plots import creep_response, material_figures, parameter_lines
     from fingersim.units import parse_quantity
 
@@ -432,7 +433,7 @@ def materials_show(
         err_console.print(f"[bold red]numerical failure:[/] {escape(str(err))}", highlight=False, soft_wrap=True)
         raise typer.Exit(1)
     c = Table(show_header=True, header_style="bold",
-              title=f"homogeneous plane-strain creep, P11 peak {p / 1e6:g} MPa, the seed's history")
+              title=f"homogeneous plane-strain creep, P11 peak {p / 1e6:g} MPa, load history 0-1-6-7-17 s")
     c.add_column("quantity")
     c.add_column("value", justify="right")
     c.add_column("unit")
@@ -485,7 +486,8 @@ def study(name: str = typer.Argument(..., help="the study: skin_recovery"),
 
 @app.command()
 def demo(out: Path = typer.Option(Path("results"), "--out", "-o")) -> None:
-    """Run the seed studies and write their results and figures (what `make demo` runs)."""
+    """Run the studies of both papers (lumped finger, skin recovery) and write their results and figures
+    (what `make demo` runs)."""
     from fingersim.studies.demo import run_demo
 
     _quiet_dask()

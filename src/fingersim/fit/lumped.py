@@ -26,7 +26,7 @@ Jacobian (step ``diff_step`` = 1e-3 in the scaled variables, i.e. 0.1 % of a pos
 parameter: far above round-off, since the simulation is non-smooth). The objective is only
 piecewise smooth: a small change of a parameter can add or remove a stick-slip episode, a jump of
 the order of the sliding speed times the time step, and the objective has spurious local
-minima along its valley (e.g. for the seed finger, near k_T = 33.5 kN/m, mu = 1.4995 when the
+minima along its valley (e.g. for the shipped finger, near k_T = 33.5 kN/m, mu = 1.4995 when the
 truth is 31.9 kN/m, 1.5). The fit therefore screens the case's values and ``candidates``
 scrambled-Halton points (fixed ``seed``) in the box of a factor ``spread`` around them (clipped to
 the bounds), refines the ``starts`` with the lowest cost, and keeps the best. The confidence

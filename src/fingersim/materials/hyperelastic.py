@@ -575,9 +575,9 @@ def drucker_stability(mu, alpha, strain_range: tuple[float, float] = (-0.9, 9.0)
     Checks ``D11 + D22 > 0`` and ``D11 D22 - D12^2 > 0`` (:func:`drucker_matrix`; the determinant
     is evaluated as ``P1 P2 + P1 P3 + P2 P3``, ``Pa = sum 2 mu_i la^alpha_i``) in uniaxial,
     equibiaxial and planar deformation, each in tension (nominal strain 0 .. strain_range[1])
-    and compression (0 .. strain_range[0]). The default -0.9..9 (stretches 0.1..10) is the range of
-    Abaqus' material evaluation as given in the project brief (Abaqus Analysis User's Guide,
-    "Hyperelastic behavior of rubberlike materials"; not re-checked here). ``n_points`` grid
+    and compression (0 .. strain_range[0]). The default -0.9..9 (stretches 0.1..10) is the range we take
+    for Abaqus' material evaluation (Abaqus Analysis User's Guide, "Hyperelastic behavior of
+    rubberlike materials"; not checked against the manual here). ``n_points`` grid
     points per branch, log-spaced in stretch. Reports, per failing branch, the first failing
     nominal strain going out from 0. This is the incompressible form of the check: the
     volumetric terms (D_k) do not enter.

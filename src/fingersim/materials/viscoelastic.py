@@ -36,8 +36,8 @@ ones, used as given. ``"long_term"``: they are the equilibrium ones, and the ins
 ``mu_i,0 = mu_i / (1 - sum g_i)`` and ``1/D_k,0 = (1/D_k) / (1 - sum k_i)`` (i.e.
 ``D_k,0 = D_k (1 - sum k_i)``); alpha_i are unchanged. This is the conversion of the Abaqus
 Analysis User's Guide ("Time domain viscoelasticity": ``G_inf = G0 (1 - sum g_i)``,
-``K_inf = K0 (1 - sum k_i)``) applied to the hyperelastic constants. With k = 0 (the seed's
-case) only the shear part is scaled, so a Poisson's ratio given with long-term constants holds
+``K_inf = K0 (1 - sum k_i)``) applied to the hyperelastic constants. With k = 0 (the artificial-skin
+paper's case) only the shear part is scaled, so a Poisson's ratio given with long-term constants holds
 for the long-term material and the instantaneous one is more compressible (nu0 = 0.461 for the
 polyurethane substitute at nu = 0.475). Whether Abaqus computes D1 from nu with the long-term or
 the instantaneous mu0 in that case was not checked. LONG TERM is Abaqus/
@@ -62,8 +62,8 @@ measure and configuration, (ii) transport with ``F`` instead of ``Fb`` (a factor
 0.4 MPa), and (iii) the deviatoric projection. Both reduce to linear viscoelasticity with the same g_R(t) at small
 strain, and both give exactly g_R(t) for relaxation after a step to a fixed F. They differ when
 the stretch changes during the memory time (the ramps, and creep during a hold), by an amount
-that grows with strain; the brief quotes "a few percent at 40 % strain" for the seed's history.
-That figure, and the exact form of the Abaqus transport, were not re-derived or checked here:
+that grows with strain; our working estimate is a few percent at 40 % strain for the
+artificial-skin paper's load history. That figure, and the exact form of the Abaqus transport, were not re-derived or checked here:
 a peer comparison with Abaqus (or FEBio's uncoupled viscoelastic material) is the way to pin it.
 
 State layout (per integration point; the FE holds ``(n_points, 2 n + 2, 4)``)

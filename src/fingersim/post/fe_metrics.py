@@ -1,10 +1,13 @@
-r"""Metrics of an FE run of the creep-recovery protocol (seed 001): recovery times, residual strain.
+r"""Metrics of an FE run of the creep-recovery protocol: recovery times, residual strain.
+
+The protocol and the recovery criterion are those of Cabibihan, Abu Basha & Sadasivuni (2016),
+"Recovery behavior of artificial skin materials after object contact", ICSR 2016, LNCS 9979.
 
 The protocol (times read off the load amplitude table, :meth:`Protocol.from_amplitude`; default
-the seed's): the plate force ramps up over ``[0, t_load_end]``, holds to ``t_unload_start``, ramps
+the paper's): the plate force ramps up over ``[0, t_load_end]``, holds to ``t_unload_start``, ramps
 down to zero at ``t_release``, and the skin recovers freely to ``t_end``.
 
-Recovery time (the seed: "from the instant that the load was released at T = 7 s ... the cut-off
+Recovery time (the paper: "from the instant that the load was released at T = 7 s ... the cut-off
 criteria were set to be at 10 % of the strains at the instant when the load was released")::
 
     threshold = fraction * |LE22(t_ref)|
@@ -13,8 +16,8 @@ criteria were set to be at 10 % of the strains at the instant when the load was 
 
 with ``LE22`` interpolated linearly between increments (the crossing is found on the linear
 interpolant: ``s = (|a| - threshold) / (|a| - sign(a) b)`` on a segment from ``a`` to ``b``).
-"Stays below" can only be judged up to the end of the run. The reference instant is ambiguous
-in the seed (brief, [P]); both readings are reported:
+"Stays below" can only be judged up to the end of the run. The paper does not say which instant
+"the load was released" is (unloading runs from 6 s to 7 s), so both readings are reported:
 
 * ``"unload_start"``: ``t_ref = t_unload_start`` (6 s), the strain when unloading begins;
 * ``"release"``: ``t_ref = t_release`` (7 s), the strain when the force reaches zero.
@@ -25,7 +28,7 @@ peak (an elastic skin at its release) has nothing to recover: recovery time 0 s,
 
 Residual strain: ``LE22(t_release + residual_delay)`` (10 s after release), interpolated; ``None``
 with a reason if the run ends earlier. Hold creep: ``LE22(t_unload_start) - LE22(t_load_end)``
-and the same for ``U2`` (the seed: polyurethane creeps visibly during the hold).
+and the same for ``U2`` (the paper: polyurethane creeps visibly during the hold).
 """
 from __future__ import annotations
 
@@ -67,7 +70,7 @@ UNITS = {
 
 @dataclass(frozen=True)
 class Protocol:
-    """The times of the load protocol [s] and the recovery criterion (defaults: the seed's)."""
+    """The times of the load protocol [s] and the recovery criterion (defaults: the artificial-skin paper's)."""
 
     t_load_end: float = 1.0  # [s] the force reaches its peak
     t_unload_start: float = 6.0  # [s] unloading starts

@@ -1,13 +1,14 @@
 r"""Figures of an FE run and of the materials x thicknesses study (matplotlib, Agg, atomic saves).
 
-* :func:`plot_sensor_U2`: U2 against time at the sensor nodes (the seed's Fig. 3);
-* :func:`plot_sensor_LE22`: LE22 against time (the seed's Fig. 4), with the 10 % thresholds of
+* :func:`plot_sensor_U2`: U2 against time at the sensor nodes (the artificial-skin paper's
+  Fig. 3: Cabibihan, Abu Basha & Sadasivuni 2016, ICSR);
+* :func:`plot_sensor_LE22`: LE22 against time (the paper's Fig. 4), with the 10 % thresholds of
   both readings of the reference instant and the recovery times marked, and a zoom on the release;
 * :func:`plot_contours`: LE22 (or another nodal field) on the deformed mesh at chosen times;
 * :func:`plot_plate`: the plate's force, displacement, control mode, the contact half-width and
   the solver's effort;
 * :func:`study_figure`: recovery times (both readings) and residual LE22 against skin thickness,
-  per material, with the seed's qualitative findings marked.
+  per material, with the paper's qualitative findings marked.
 
 Contours use :mod:`matplotlib.tri` on the quadratic elements split into linear sub-triangles
 through their mid-side nodes (:func:`sub_triangles`): 6 per CPE8 (a corner triangle at each corner,
@@ -90,7 +91,7 @@ def plot_sensor_U2(history, path: Path, protocol: Protocol = CREEP_PROTOCOL, tit
         ax.legend(fontsize=8, loc="lower right")
         ax.grid(alpha=0.3)
     axes[-1, 0].set_xlabel("time [s]")
-    fig.suptitle(("" if title is None else f"{title}: ") + "vertical displacement U2 (seed Fig. 3)", fontsize=10)
+    fig.suptitle(("" if title is None else f"{title}: ") + "vertical displacement U2 (as in Cabibihan et al. 2016, Fig. 3)", fontsize=10)
     return _save(fig, path)
 
 
@@ -144,7 +145,7 @@ def plot_sensor_LE22(history, path: Path, protocol: Protocol = CREEP_PROTOCOL, t
         a_zoom.legend(handles, labels, fontsize=7, loc="lower right")  # the zoom is empty there
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
-    fig.suptitle(("" if title is None else f"{title}: ") + "log strain LE22 (seed Fig. 4)", fontsize=10)
+    fig.suptitle(("" if title is None else f"{title}: ") + "log strain LE22 (as in Cabibihan et al. 2016, Fig. 4)", fontsize=10)
     fig.tight_layout()
     return _save(fig, path)
 
@@ -273,7 +274,7 @@ def plot_contours(mesh, frames: Sequence, path: Path, times: Iterable[float] | N
 # ---------------------------------------------------------------------------------------------
 
 PAPER_FINDINGS = (
-    "seed (Cabibihan et al. 2016): silicone GLS 40 recovers fully within ~1 s of release, "
+    "Cabibihan, Abu Basha & Sadasivuni (2016, ICSR) report: silicone GLS 40 recovers fully within ~1 s of release, "
     "negligible residual strain at 10 s;\n"
     "polyurethane Poly 74-45 creeps visibly during the hold (1-6 s), ~0.5 % residual strain 10 s after release"
 )
@@ -285,7 +286,7 @@ def study_figure(rows: Sequence[Mapping], path: Path, title: str | None = None) 
     ``rows``: dicts as made by :func:`fingersim.post.fe_metrics.study_row`: ``material``,
     ``skin_thickness`` [m], ``recovery_time_unload_start`` / ``recovery_time_release`` [s] (``None``:
     not recovered, drawn as a triangle at the top), ``residual_LE22`` [-], optionally ``sensor``
-    (one line per material and sensor) and ``creep_LE22_hold`` [-]. The seed's findings are drawn
+    (one line per material and sensor) and ``creep_LE22_hold`` [-]. The paper's findings are drawn
     as reference lines and written under the figure.
     """
     plt = _plt()
@@ -331,16 +332,16 @@ def study_figure(rows: Sequence[Mapping], path: Path, title: str | None = None) 
                 legend.setdefault(f"{label}: not recovered within the run", mark)
         if key.startswith("recovery"):
             ax.axhline(1.0, color="0.4", ls=":", lw=1)
-            ax.text(0.02, 1.0, " seed: silicone within ~1 s", transform=note, fontsize=7, va="bottom",
+            ax.text(0.02, 1.0, " paper: silicone within ~1 s", transform=note, fontsize=7, va="bottom",
                     color="0.3")
         elif key == "residual_LE22":
             ax.axhline(0.5, color="0.4", ls=":", lw=1)
-            ax.text(0.02, 0.5, " seed: polyurethane ~0.5 %", transform=note, fontsize=7, va="bottom",
+            ax.text(0.02, 0.5, " paper: polyurethane ~0.5 %", transform=note, fontsize=7, va="bottom",
                     color="0.3")
-            ax.text(0.02, 0.0, " seed: silicone negligible", transform=note, fontsize=7, va="bottom",
+            ax.text(0.02, 0.0, " paper: silicone negligible", transform=note, fontsize=7, va="bottom",
                     color="0.3")
         else:
-            ax.text(0.02, 0.9, "seed: polyurethane creeps visibly during the hold", transform=ax.transAxes,
+            ax.text(0.02, 0.9, "paper: polyurethane creeps visibly during the hold", transform=ax.transAxes,
                     fontsize=7, color="0.3")
         ax.set_ylim(0.0, 1.3 * top if top > 0 else 1.0)  # headroom for the notes and the triangles
         ax.set_title(head, fontsize=9)

@@ -1,4 +1,6 @@
-"""Figures of a lumped run: e1..e5 x-positions (the seed's Fig. 2) and the contact forces/status."""
+"""Figures of a lumped run: e1..e5 x-positions (as in Fig. 2 of the lumped-finger paper, "Analysis
+method for finger-machine non-smooth contact considering flexibility of skin") and the contact
+forces/status."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -25,7 +27,7 @@ REGIME_COLORS = {
 
 
 def plot_positions(result, path: Path, ax=None) -> Path:
-    """x-position time history of the contact nodes (seed Fig. 2)."""
+    """x-position time history of the contact nodes (the lumped-finger paper's Fig. 2)."""
     plt = _plt()
     m, tr = result.model, result.trajectory
     X = result.positions()
@@ -95,10 +97,11 @@ def plot_map(points, mu: float, path: Path, title: str = "", yaxis: str = "F_T")
 
 
 def plot_overview(results: dict, path: Path) -> Path:
-    """Four panels: x(t) of e1..e5 for the literal cases and the reading (seed Fig. 2 style)."""
+    """Four panels: x(t) of e1..e5 for the paper's literal Table 1 loads, the 4.6 N reading and the
+    spring drive (in the style of the lumped-finger paper's Fig. 2)."""
     plt = _plt()
     names = ["slide_340gf", "slide_280gf", "slide_reading_4p6N_340gf", "slide_spring_drive_280gf"]
-    titles = ["literal 340 gf, F_T = 6.9 N", "literal 280 gf, F_T = 6.9 N",
+    titles = ["paper's Table 1: 340 gf, F_T = 6.9 N", "paper's Table 1: 280 gf, F_T = 6.9 N",
               "reading: 340 gf, F_T = 4.6 N", "280 gf, spring drive 20 mm/s"]
     fig, axes = plt.subplots(2, 2, figsize=(10, 6.4))
     for ax, name, title in zip(axes.flat, names, titles):
@@ -112,7 +115,7 @@ def plot_overview(results: dict, path: Path) -> Path:
             ax.plot(tr.t, 1e3 * (X[:, node, 0] - X[0, node, 0]), lw=1.1, label=m.node_names[node])
         s = res.summary
         ratio = "" if "spring" in name else f" (r = {s['r']:.2f})"
-        ax.set_title(f"{title}\n-> {s['regime'].replace('_', ' ')}{ratio}", fontsize=9)
+        ax.set_title(f"{title}\n-> {(s['regime'] or s['status']).replace('_', ' ')}{ratio}", fontsize=9)
         ax.set_xlabel("time [s]")
         ax.set_ylabel("x displacement [mm]")
         if name in ("slide_340gf", "slide_280gf"):  # metres of sliding: log scale

@@ -11,19 +11,19 @@ fast against every tau_i) and the *long-term* ones (``Prony.long_term``: fully r
 modulus of the incompressible material).
 
 Creep and recovery (a homogeneous plane-strain block, ``F = diag(l1, l2, 1)``, lateral face free,
-``S22 = 0``) under a nominal stress ``P11(t)`` with the shape of the seed's plate load: ramp
-0 -> P over 0-1 s, hold to 6 s, ramp to 0 over 6-7 s, free to 17 s. At every step Newton on
-``(l1, l2)`` with the Prony point kernel :func:`fingersim.materials.prony_pk2_plane` and its
-consistent tangent::
+``S22 = 0``) under a nominal stress ``P11(t)`` with the shape of the plate load of Cabibihan,
+Abu Basha & Sadasivuni (2016, ICSR): ramp 0 -> P over 0-1 s, hold to 6 s, ramp to 0 over 6-7 s,
+free to 17 s. At every step Newton on ``(l1, l2)`` with the Prony point kernel
+:func:`fingersim.materials.prony_pk2_plane` and its consistent tangent::
 
     r1 = l1 S11(l1, l2) - P11(t_n+1) = 0,     r2 = S22(l1, l2) = 0
     dE11 = l1 dl1,  dE22 = l2 dl2          (so dr1/dl1 = S11 + l1^2 D11, ...)
 
-The peak stress (default -0.2 MPa, compression) is a proposal: about 10 N over a contact patch
-of 5 mm x 10 mm, the order of the FE fingertip's. The strain reported is the log strain of the
-loaded direction, ``LE11 = ln l1`` (negative in compression), and the seed's recovery criterion
-(:mod:`fingersim.post.fe_metrics`) is applied to it, so the material's own recovery can be read
-apart from the fingertip's geometry.
+The peak stress (default -0.2 MPa, compression) is our choice (the paper gives a force, not a
+stress): about 10 N over a contact patch of 5 mm x 10 mm, the order of the FE fingertip's. The
+strain reported is the log strain of the loaded direction, ``LE11 = ln l1`` (negative in
+compression), and the paper's recovery criterion (:mod:`fingersim.post.fe_metrics`) is applied to
+it, so the material's own recovery can be read apart from the fingertip's geometry.
 """
 from __future__ import annotations
 
@@ -40,7 +40,7 @@ from fingersim.post.fe_metrics import CREEP_PROTOCOL, Protocol, recoveries, resi
 from fingersim.post.figures import pyplot as _plt, save_png as _save
 
 MPa = 1e6
-PROTOCOL_TIMES = (0.0, 1.0, 6.0, 7.0, 17.0)  # [s] the seed's load breakpoints
+PROTOCOL_TIMES = (0.0, 1.0, 6.0, 7.0, 17.0)  # [s] the breakpoints of the artificial-skin paper's load
 PROTOCOL_SHAPE = (0.0, 1.0, 1.0, 0.0, 0.0)  # [-] amplitude at those times
 DEFAULT_STRESS = -0.2 * MPa  # [Pa] peak nominal stress of the creep test (compression)
 
@@ -123,7 +123,7 @@ class Creep:
     LE11: np.ndarray  # (m,) [-] ln l1, loaded direction
     LE22: np.ndarray  # (m,) [-] ln l2, lateral (free) direction
     elastic_LE11: dict  # {"instantaneous", "long_term"}: LE11 of the elastic laws at the peak [-]
-    metrics: dict  # the seed's criteria applied to LE11 (fe_metrics units)
+    metrics: dict  # the paper's recovery criteria applied to LE11 (fe_metrics units)
 
 
 def _time_grid(dt: float) -> np.ndarray:
@@ -144,7 +144,7 @@ def _elastic_stretch(o: Ogden, p: float) -> float:
 
 def creep_response(law, stress: float = DEFAULT_STRESS, dt: float = 5e-3,
                    protocol: Protocol = CREEP_PROTOCOL) -> Creep:
-    """The seed-shaped creep-recovery history of ``law`` at peak nominal stress ``stress`` [Pa]."""
+    """The creep-recovery history (the artificial-skin paper's load shape) of ``law`` at peak nominal stress ``stress`` [Pa]."""
     if not math.isfinite(stress) or stress == 0.0:
         raise ValueError(f"stress = {stress!r}: a non-zero nominal stress [Pa]")
     t = _time_grid(dt)
@@ -242,7 +242,7 @@ def plot_creep(creep: Creep, path: Path, title: str = "", protocol: Protocol = C
     a_load.plot(t, creep.P11 / MPa, lw=1.4, color="tab:purple")
     a_load.set_xlabel("time [s]")
     a_load.set_ylabel("nominal stress P11 [MPa]")
-    a_load.set_title("load (the seed's plate history)", fontsize=8)
+    a_load.set_title("load (the shape of the paper's plate load)", fontsize=8)
     a_load.grid(alpha=0.3)
     fig.suptitle(f"{title}: homogeneous plane-strain creep and recovery, P11 peak "
                  f"{m['peak_stress'] / MPa:g} MPa", fontsize=10)

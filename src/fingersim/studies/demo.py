@@ -1,13 +1,15 @@
-"""`make demo`: the seed studies, their results and figures, and the honest comparison.
+"""`make demo`: the studies of the two papers fingersim follows, their results and figures, and the
+honest comparison with what the papers report.
 
-Seed 000 claims stick-slip-then-stop at 340 gf and convergence to uniform motion at 280 gf, with
-F_T = 6.9 N. Momentum balance forbids both (mu F_N < F_T in both cases). The demo runs the
+The lumped finger ("Analysis method for finger-machine non-smooth contact considering flexibility
+of skin", extended abstract): the paper reports stick-slip-then-stop at 340 gf and convergence to
+uniform motion at 280 gf, with F_T = 6.9 N (its Table 1). Momentum balance forbids both (mu F_N < F_T in both cases). The demo runs the
 literal cases, the reading F_T = 4.6 N that reproduces the qualitative picture at 340 gf, and a
 spring-driven load that gives uniform sliding, and writes a table that puts them side by side.
 
-Seed 001 (the FE fingertip): the materials x skin thickness study of :mod:`fingersim.studies.skin_recovery`
-on the default meshes (about 30-40 s for the six runs at the time of writing), its table beside
-the seed's findings, in ``<out>/skin_recovery/``.
+The FE fingertip (Cabibihan, Abu Basha & Sadasivuni 2016, ICSR): the materials x skin thickness
+study of :mod:`fingersim.studies.skin_recovery` on the default meshes (about 30-40 s for the six
+runs at the time of writing), its table beside the paper's findings, in ``<out>/skin_recovery/``.
 
 The regime map and the study are sweeps (:mod:`fingersim.sweep`); the demo runs both on one local
 Dask cluster (one worker process per core), started once.
@@ -30,9 +32,9 @@ from fingersim.sweep.cluster import local_cluster, local_cores
 SLIDE_CASES = [
     ("slide_340gf", "stick-slip, then stop"),
     ("slide_280gf", "stick-slip, then uniform motion"),
-    ("slide_reading_4p6N_340gf", "(reading of the 340 gf claim)"),
-    ("slide_reading_4p6N_280gf", "(same reading at 280 gf)"),
-    ("slide_spring_drive_280gf", "(uniform motion through a spring drive)"),
+    ("slide_reading_4p6N_340gf", "(our reading of the 340 gf result)"),
+    ("slide_reading_4p6N_280gf", "(the same reading at 280 gf)"),
+    ("slide_spring_drive_280gf", "(our spring drive: uniform motion)"),
 ]
 
 
@@ -69,7 +71,7 @@ def _run_demo(out: Path, progress, map_points: int, skin_recovery: bool, recover
         write(res, out / name)
         results[name] = res
         s = res.summary
-        rows.append({"case": name, "seed_claim": claim, "regime": s["regime"] or s["status"], "r": s["r"],
+        rows.append({"case": name, "paper_claim": claim, "regime": s["regime"] or s["status"], "r": s["r"],
                      "F_T [N]": s["F_T"], "F_N [N]": s["F_N"],
                      "final_velocity [m/s]": s.get("final_velocity"),
                      "final_acceleration [m/s^2]": s.get("final_acceleration"),
@@ -83,15 +85,15 @@ def _run_demo(out: Path, progress, map_points: int, skin_recovery: bool, recover
     pts = regime_map(base, FN, FT, out=out / "regime_map", **where)
     write_map_table(pts, out / "regime_map" / "regime_map.csv")
     plot_map(pts, base.contact.mu, out / "regime_map" / "regime_map.png",
-             title="seed 000 lattice: regime over F_N x F_T (mu = 1.5, 1 s)")
+             title="lumped finger (3 x 5 lattice): regime over F_N x F_T (mu = 1.5, 1 s)")
     plot_overview(results, out / "slide_overview.png")
     write_json(out / "slide_comparison.json", {"rows": rows})
-    lines = [f"{'case':30s} {'seed claims':40s} {'fingersim':22s} {'r':>6s} {'a [m/s^2]':>10s}"]
+    lines = [f"{'case':30s} {'the paper reports':40s} {'fingersim':22s} {'r':>6s} {'a [m/s^2]':>10s}"]
     for r in rows:
         spring = "spring" in r["case"]  # r = F_T/(mu F_N) needs a given F_T; a spring's depends on the motion
         ratio = "   n/a" if spring else f"{r['r']:6.3f}"
         acc = r["final_acceleration [m/s^2]"] or 0.0
-        lines.append(f"{r['case']:30s} {r['seed_claim']:40s} {r['regime']:22s} {ratio} "
+        lines.append(f"{r['case']:30s} {r['paper_claim']:40s} {r['regime']:22s} {ratio} "
                      f"{acc + 0.0 if abs(acc) >= 5e-4 else 0.0:10.3f}")
     text = "\n".join(lines) + "\n"
     write_text(out / "slide_comparison.txt", text)
@@ -104,7 +106,7 @@ def _run_demo(out: Path, progress, map_points: int, skin_recovery: bool, recover
 
 
 def _skin_recovery(out: Path, progress, total: int, quick: bool, where: dict) -> list[str]:
-    """The seed 001 study (FE fingertip) in ``out/skin_recovery``: its table and verdicts."""
+    """The skin-recovery study (FE fingertip) in ``out/skin_recovery``: its table and verdicts."""
     done = total - len(STUDIES["skin_recovery"])
     cb = (lambda p: progress(done + p.done, total, p.last or "skin_recovery")) if progress else None
     res = run_study("skin_recovery", out / "skin_recovery", quick=quick, progress=cb, **where)

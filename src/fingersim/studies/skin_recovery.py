@@ -1,13 +1,16 @@
-r"""Studies: a fixed set of shipped cases run together, tabulated and set beside a seed's findings.
+r"""The skin-recovery study: a fixed set of shipped cases run together, tabulated and set beside the
+findings of the paper they follow.
 
-``seed001`` (Cabibihan, Abu Basha, Sadasivuni 2016): the FE fingertip under the seed's creep
-protocol, materials {GLS 40 silicone, Poly 74-45 polyurethane} x skin thickness {1, 3, 5} mm,
-the six shipped cases ``skin_recovery_<material>_<t>mm``. From each run's summary
+``skin_recovery`` (J.-J. Cabibihan, M. K. Abu Basha, K. Sadasivuni, "Recovery behavior of
+artificial skin materials after object contact", ICSR 2016, LNCS 9979,
+doi:10.1007/978-3-319-47437-3_44): the FE fingertip under the paper's creep protocol,
+materials {GLS 40 silicone, Poly 74-45 polyurethane} x skin thickness {1, 3, 5} mm, the six
+shipped cases ``skin_recovery_<material>_<t>mm``. From each run's summary
 (:func:`fingersim.post.fe_metrics.study_row`): the recovery time for both readings of the
 reference instant (LE22 at unloading start, 6 s, and at release, 7 s), the residual LE22 10 s
 after release, the largest |LE22| and the LE22 change over the hold (creep).
 
-The seed's findings are qualitative; they are judged here with explicit thresholds (stated in
+The paper's findings are qualitative; they are judged here with explicit thresholds (stated in
 :data:`CRITERIA` and printed with the table), so that "reproduced" means something checkable:
 
 * silicone, "full recovery within ~1 s of release": recovery time (release reading) <= 1.2 s;
@@ -17,7 +20,7 @@ The seed's findings are qualitative; they are judged here with explicit threshol
   largest |LE22|;
 * polyurethane, "about 0.5 % residual strain 10 s after release": 0.25 % <= |residual| <= 1 %.
 
-A study is a sweep (:mod:`fingersim.sweep`): ``seed001`` is the shipped sweep file
+A study is a sweep (:mod:`fingersim.sweep`): ``skin_recovery`` is the shipped sweep file
 ``data/sweeps/skin_recovery.toml``, a grid over ``material.name`` x ``geometry.skin_thickness`` on
 the 3 mm silicone case, whose run cases are the six shipped ``skin_recovery_*`` cases (same name, same
 fields; only the description differs). The runs go to a Dask cluster (a local one by default),
@@ -155,14 +158,14 @@ def run_study(name: str, out: Path, quick: bool = False, progress: Callable | No
                 rows.append(r)
     verdicts = judge(rows)
     total = time.perf_counter() - t_study
-    title = f"seed 001 study ({'quick mesh, ' if quick else ''}substitute materials), both sensors"
+    title = f"skin-recovery study ({'quick mesh, ' if quick else ''}substitute materials), both sensors"
     lines = table_lines(rows, quick=quick) + [""] + verdicts
     lines.append(f"{len(rows)} runs, {total:.1f} s in all on {res.executor}"
                  + (f" ({res.reused} complete from an earlier run)" if res.reused else "")
                  + (f"; {len(failures)} failed" if failures else ""))
     write_csv(rows, out / "study.csv")
     write_csv(sensor_rows, out / "study_sensors.csv")
-    write_json(out / "study.json", {"study": name, "quick": quick, "criteria": CRITERIA, "seed_findings": PAPER_FINDINGS,
+    write_json(out / "study.json", {"study": name, "quick": quick, "criteria": CRITERIA, "paper_findings": PAPER_FINDINGS,
                                     "rows": rows, "sensor_rows": sensor_rows, "verdicts": verdicts,
                                     "failures": failures, "wall_time": total,
                                     "units": {h.split(" [")[0]: h.split(" [")[1].rstrip("]")
@@ -211,28 +214,28 @@ def _fmt(v, factor: float = 1.0, spec: str = ".3g", none: str = "not rec.") -> s
 
 
 def table_lines(rows: Sequence[Mapping], quick: bool = False) -> list[str]:
-    """The study table, one line per run, the seed's finding for the material beside it."""
+    """The study table, one line per run, the paper's finding for the material beside it."""
     head = (f"{'material':24s} {'t [mm]':>6s} {'rec. 6 s [s]':>12s} {'rec. 7 s [s]':>12s} "
-            f"{'resid. [%]':>10s} {'max [%]':>8s} {'creep [%]':>9s} {'wall [s]':>8s}  seed finding")
-    lines = [f"seed 001 study{' (quick mesh)' if quick else ''}: LE22 at the '{PRIMARY_SENSOR}' node; "
+            f"{'resid. [%]':>10s} {'max [%]':>8s} {'creep [%]':>9s} {'wall [s]':>8s}  the paper reports")
+    lines = [f"skin-recovery study (Cabibihan, Abu Basha & Sadasivuni 2016){' (quick mesh)' if quick else ''}: LE22 at the '{PRIMARY_SENSOR}' node; "
              "recovery time after release (10 % of |LE22| at 6 s or at 7 s), residual LE22 10 s after "
              "release, max |LE22|, LE22 change over the 1-6 s hold", head, "-" * len(head)]
     last = None
     for r in sorted(rows, key=lambda r: (r["material"], r["skin_thickness"])):
         mat = r["material"]
-        seed = PAPER_FINDINGS.get(mat, "") if mat != last else ""
+        finding = PAPER_FINDINGS.get(mat, "") if mat != last else ""
         last = mat
         lines.append(
             f"{mat:24s} {1e3 * r['skin_thickness']:6.3g} {_fmt(r['recovery_time_unload_start']):>12s} "
             f"{_fmt(r['recovery_time_release']):>12s} {_fmt(r['residual_LE22'], 100, '.3g', 'n/a'):>10s} "
             f"{_fmt(r['max_abs_LE22'], 100, '.2f', 'n/a'):>8s} {_fmt(r['creep_LE22_hold'], 100, '.3f', 'n/a'):>9s} "
-            f"{_fmt(r.get('wall_time'), 1, '.2f', 'n/a'):>8s}  {seed}")
+            f"{_fmt(r.get('wall_time'), 1, '.2f', 'n/a'):>8s}  {finding}")
     lines.append("'not rec.': |LE22| still above the threshold at the end of the run (17 s)")
     return lines
 
 
 def judge(rows: Sequence[Mapping]) -> list[str]:
-    """One sentence per seed finding: reproduced at every thickness, or not, with the numbers."""
+    """One sentence per finding of the paper: reproduced at every thickness, or not, with the numbers."""
     c = CRITERIA
     by = {m: sorted((r for r in rows if r["material"] == m), key=lambda r: r["skin_thickness"])
           for m in (SILICONE, POLYURETHANE)}
@@ -273,16 +276,16 @@ def judge(rows: Sequence[Mapping]) -> list[str]:
             low = [f"{1e3 * r['skin_thickness']:g} mm" for r, v in zip(pu, res) if v is not None and v < lo]
             high = [f"{1e3 * r['skin_thickness']:g} mm" for r, v in zip(pu, res) if v is not None and v > hi]
             parts = ([f"below that band at {', '.join(low)}"] if low else []) + ([f"above it at {', '.join(high)}"] if high else [])
-            sentence += (f" The substitute parameters do not reproduce the seed's ~0.5 % at every thickness: the "
+            sentence += (f" The substitute parameters do not reproduce the paper's ~0.5 % at every thickness: the "
                          f"residual is {' and '.join(parts)} ({100 * lo:g}-{100 * hi:g} %), and it falls with the skin thickness (a thicker skin "
-                         "strains less under the same 10 N), where the seed reports about the same residual at "
-                         "1, 3 and 5 mm. The seed's measured parameters (its Tables 1-2, missing) are needed to "
-                         "say more.")
+                         "strains less under the same 10 N), where the paper reports about the same residual at "
+                         "1, 3 and 5 mm. The paper's own material parameters (its Tables 1-2, not in the text we "
+                         "could obtain) are needed to say more.")
         out.append(sentence)
         if si:
             faster = all(_faster(s, p) for s, p in zip(si, pu))
             out.append(f"ordering: the silicone recovers {'faster than' if faster else 'NOT always faster than'} the "
-                       "polyurethane at every thickness (both readings), as the seed reports.")
+                       "polyurethane at every thickness (both readings), as the paper reports.")
     return out
 
 

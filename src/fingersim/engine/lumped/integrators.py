@@ -20,7 +20,7 @@ for all DOFs (q displacement, F = B a)::
 It is the trapezoidal rule for theta = 1/2 (energy-conserving without damping or impacts) and
 unconditionally stable for theta >= 1/2. Delassus operator W = H W_hat^-1 H^T.
 
-``moreau_rk4`` (the seed's split): the contact nodes c step with Moreau's midpoint scheme, the
+``moreau_rk4`` (the split scheme of the lumped-finger paper): the contact nodes c step with Moreau's midpoint scheme, the
 others f with classical RK4; the springs couple them explicitly::
 
     q_m = q_k + (h/2) v_k                                   (all nodes)
@@ -126,7 +126,7 @@ def theta_moreau_jean(model: LumpedModel, h: float, theta: float = 0.5) -> StepO
 
 
 def moreau_rk4(model: LumpedModel, h: float, theta: float = 0.5) -> StepOperators:
-    """The seed's split. ``theta`` is unused (the Moreau part is the midpoint scheme)."""
+    """The lumped-finger paper's split (Moreau + RK4). ``theta`` is unused (the Moreau part is the midpoint scheme)."""
     M, K, C = model.M, model.K, model.C
     n = model.n_dof
     B = _load_matrix(model)

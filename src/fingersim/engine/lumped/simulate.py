@@ -212,7 +212,7 @@ def _diagnose(code: int, ws: Workspace, t_fail: float, model: LumpedModel, setti
         return (f"the lattice overturned at t = {t_fail:.6g} s: its rigid rotation {val:.3g} rad "
                 f"exceeds guards.max_rotation = {settings.max_rotation:.3g} rad. The linearised "
                 "springs have a zero-energy rotation mode, so past this point the results are "
-                "meaningless (for the seed lattice this happens when F_T > 2 F_N while stuck, "
+                "meaningless (for the shipped 3 x 5 lattice this happens when F_T > 2 F_N while stuck, "
                 "or mu > 2 while sliding)")
     if code == K.FAIL_LCP:
         if val < 0:
