@@ -1,6 +1,6 @@
 """Write the fingersim fit-format copies of the measured tables (``fit/*.csv``) from the originals.
 
-The originals (copied verbatim from ``shared/data``; provenance in ``data_provenance.csv``) name
+The originals (copied verbatim from their sources; provenance in ``data_provenance.csv``) name
 their units inside the column names (``P_nominal_MPa_exp``). ``fingersim fit material`` reads
 CSV files whose header gives every column's unit in brackets (docs/fit.md), so this script
 writes, for each table, one file with a ``test`` column::

@@ -1,5 +1,5 @@
-"""Write a synthetic motion-capture recording of the seed finger, and its fit file, to try
-`fingersim fit lumped` on.
+"""Write a synthetic motion-capture recording of the shipped lumped finger, and its fit file, to
+try `fingersim fit lumped` on.
 
 The recording: the shipped case ``slide_reading_4p6N_340gf`` (k_T = 31900 N/m, mu = 1.5) run for
 0.1 s; markers on e1, e3, e5 and the bone s3, sampled at 1 kHz from 20 ms before the load,

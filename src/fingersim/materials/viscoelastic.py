@@ -63,8 +63,8 @@ measure and configuration, (ii) transport with ``F`` instead of ``Fb`` (a factor
 strain, and both give exactly g_R(t) for relaxation after a step to a fixed F. They differ when
 the stretch changes during the memory time (the ramps, and creep during a hold), by an amount
 that grows with strain; our working estimate is a few percent at 40 % strain for the
-artificial-skin paper's load history. That figure, and the exact form of the Abaqus transport, were not re-derived or checked here:
-a peer comparison with Abaqus (or FEBio's uncoupled viscoelastic material) is the way to pin it.
+artificial-skin paper's load history. That figure, and the exact form of the Abaqus transport,
+were not re-derived or checked here: a peer comparison with Abaqus (or FEBio's uncoupled viscoelastic material) is the way to pin it.
 
 State layout (per integration point; the FE holds ``(n_points, 2 n + 2, 4)``)
 ----------------------------------------------------------------------------

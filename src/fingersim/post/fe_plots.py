@@ -91,7 +91,8 @@ def plot_sensor_U2(history, path: Path, protocol: Protocol = CREEP_PROTOCOL, tit
         ax.legend(fontsize=8, loc="lower right")
         ax.grid(alpha=0.3)
     axes[-1, 0].set_xlabel("time [s]")
-    fig.suptitle(("" if title is None else f"{title}: ") + "vertical displacement U2 (as in Cabibihan et al. 2016, Fig. 3)", fontsize=10)
+    fig.suptitle(("" if title is None else f"{title}: ") + "vertical displacement U2 (as in Cabibihan et al. 2016, "
+                 "Fig. 3)", fontsize=10)
     return _save(fig, path)
 
 
@@ -145,7 +146,8 @@ def plot_sensor_LE22(history, path: Path, protocol: Protocol = CREEP_PROTOCOL, t
         a_zoom.legend(handles, labels, fontsize=7, loc="lower right")  # the zoom is empty there
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
-    fig.suptitle(("" if title is None else f"{title}: ") + "log strain LE22 (as in Cabibihan et al. 2016, Fig. 4)", fontsize=10)
+    fig.suptitle(("" if title is None else f"{title}: ") + "log strain LE22 (as in Cabibihan et al. 2016, Fig. 4)",
+                 fontsize=10)
     fig.tight_layout()
     return _save(fig, path)
 

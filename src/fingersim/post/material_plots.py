@@ -144,7 +144,8 @@ def _elastic_stretch(o: Ogden, p: float) -> float:
 
 def creep_response(law, stress: float = DEFAULT_STRESS, dt: float = 5e-3,
                    protocol: Protocol = CREEP_PROTOCOL) -> Creep:
-    """The creep-recovery history (the artificial-skin paper's load shape) of ``law`` at peak nominal stress ``stress`` [Pa]."""
+    """The creep-recovery history of ``law`` at peak nominal stress ``stress`` [Pa], with the shape
+    of the artificial-skin paper's load."""
     if not math.isfinite(stress) or stress == 0.0:
         raise ValueError(f"stress = {stress!r}: a non-zero nominal stress [Pa]")
     t = _time_grid(dt)

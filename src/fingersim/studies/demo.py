@@ -3,9 +3,10 @@ honest comparison with what the papers report.
 
 The lumped finger ("Analysis method for finger-machine non-smooth contact considering flexibility
 of skin", extended abstract): the paper reports stick-slip-then-stop at 340 gf and convergence to
-uniform motion at 280 gf, with F_T = 6.9 N (its Table 1). Momentum balance forbids both (mu F_N < F_T in both cases). The demo runs the
-literal cases, the reading F_T = 4.6 N that reproduces the qualitative picture at 340 gf, and a
-spring-driven load that gives uniform sliding, and writes a table that puts them side by side.
+uniform motion at 280 gf, with F_T = 6.9 N (its Table 1). Momentum balance forbids both
+(mu F_N < F_T in both cases). The demo runs the literal cases, the reading F_T = 4.6 N that
+reproduces the qualitative picture at 340 gf, and a spring-driven load that gives uniform
+sliding, and writes a table that puts them side by side.
 
 The FE fingertip (Cabibihan, Abu Basha & Sadasivuni 2016, ICSR): the materials x skin thickness
 study of :mod:`fingersim.studies.skin_recovery` on the default meshes (about 30-40 s for the six

@@ -217,7 +217,8 @@ def table_lines(rows: Sequence[Mapping], quick: bool = False) -> list[str]:
     """The study table, one line per run, the paper's finding for the material beside it."""
     head = (f"{'material':24s} {'t [mm]':>6s} {'rec. 6 s [s]':>12s} {'rec. 7 s [s]':>12s} "
             f"{'resid. [%]':>10s} {'max [%]':>8s} {'creep [%]':>9s} {'wall [s]':>8s}  the paper reports")
-    lines = [f"skin-recovery study (Cabibihan, Abu Basha & Sadasivuni 2016){' (quick mesh)' if quick else ''}: LE22 at the '{PRIMARY_SENSOR}' node; "
+    lines = [f"skin-recovery study (Cabibihan, Abu Basha & Sadasivuni 2016){' (quick mesh)' if quick else ''}: "
+             f"LE22 at the '{PRIMARY_SENSOR}' node; "
              "recovery time after release (10 % of |LE22| at 6 s or at 7 s), residual LE22 10 s after "
              "release, max |LE22|, LE22 change over the 1-6 s hold", head, "-" * len(head)]
     last = None

@@ -20,8 +20,8 @@ for all DOFs (q displacement, F = B a)::
 It is the trapezoidal rule for theta = 1/2 (energy-conserving without damping or impacts) and
 unconditionally stable for theta >= 1/2. Delassus operator W = H W_hat^-1 H^T.
 
-``moreau_rk4`` (the split scheme of the lumped-finger paper): the contact nodes c step with Moreau's midpoint scheme, the
-others f with classical RK4; the springs couple them explicitly::
+``moreau_rk4`` (the split scheme of the lumped-finger paper): the contact nodes c step with
+Moreau's midpoint scheme, the others f with classical RK4; the springs couple them explicitly::
 
     q_m = q_k + (h/2) v_k                                   (all nodes)
     M_c (v_c,{k+1} - v_c,k) = h (F_c(t + h/2) - K_c: q_m - C_c: v_k) + H_c^T p

@@ -1,7 +1,8 @@
 """From a validated FE case to the immutable FE model: mesh, material, supports, plate, protocol.
 
-Supports (our choice where the artificial-skin paper is silent): the skin's base (y = 0) and the skin-bone interface are fixed
-(the bone is rigid and rests on the base), the symmetry line x = 0 has u_x = 0. The contact
+Supports (our choice where the artificial-skin paper is silent): the skin's base (y = 0) and the
+skin-bone interface are fixed (the bone is rigid and rests on the base), the symmetry line x = 0
+has u_x = 0. The contact
 candidates are the outer-surface nodes whose vertical DOF is free. The plate starts touching the
 highest surface node.
 """
