@@ -18,7 +18,7 @@ from typing import Iterator, Optional
 import typer
 from rich.console import Console
 from rich.markup import escape
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
 from fingersim._version import __version__
@@ -30,6 +30,7 @@ from fingersim.cli.common import say, say_error
 from fingersim.cli.fit import fit_app
 from fingersim.errors import CaseError, SimulationError
 from fingersim.results.io import check_output_dir
+from fingersim.units import parse_quantity
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
                   help="fingersim: fingertip contact simulation (lumped non-smooth finger, FE fingertip).")
@@ -182,8 +183,6 @@ def cases() -> None:
 
 
 def _range(values: Optional[list[str]], dimension: str, field: str) -> Optional[tuple[float, float]]:
-    from fingersim.units import parse_quantity
-
     if not values:
         return None
     if len(values) != 2:
@@ -220,10 +219,9 @@ def _map(cmd, case, fn, ft, r, n, duration, out, scheduler, workers, overwrite, 
     # here, inside the Ctrl-C handling and before any run
     import numpy as np
 
-    import fingersim.sweep  # noqa: F401
-    from fingersim.post.lumped_plots import plot_map
-    from fingersim.studies.regime_map import bone_load_index, map_sweep, points_of, write_map_table
-    from fingersim.units import parse_quantity
+    import fingersim.sweep  # noqa: F401  # lazy: as above
+    from fingersim.post.lumped_plots import plot_map  # lazy: as above
+    from fingersim.studies.regime_map import bone_load_index, map_sweep, points_of, write_map_table  # lazy: as above
 
     try:
         base = _load(case)
@@ -275,7 +273,7 @@ def _map(cmd, case, fn, ft, r, n, duration, out, scheduler, workers, overwrite, 
 
 def _quiet_dask() -> None:
     """Dask's own INFO chatter (workers joining, leaving) would scroll over the progress bar."""
-    import distributed  # noqa: F401 - configures its loggers on import; set their level after
+    import distributed  # noqa: F401  # lazy: 0.4 s (measured); it configures its loggers on import: set their level after
 
     for name in ("distributed", "tornado"):
         logging.getLogger(name).setLevel(logging.ERROR)
@@ -292,7 +290,6 @@ def _hush_dask() -> None:
 
 def _sweep_progress(console: Console | None = None) -> Progress:
     """A sweep's bar: runs done of the total, failed, left, elapsed time and ETA."""
-    from rich.progress import MofNCompleteColumn
 
     console = console or err_console
     return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
@@ -461,7 +458,7 @@ def materials(ctx: typer.Context) -> None:
     """List the library materials (name, title, grade, source), one line each."""
     if ctx.invoked_subcommand is not None:
         return
-    from fingersim.materials import list_materials
+    from fingersim.materials import list_materials  # lazy: the laws' numba kernels (0.5-0.6 s, measured)
 
     try:
         infos = list_materials()
@@ -482,8 +479,9 @@ def materials_show(
         figures: bool = typer.Option(True, help="write the PNG figures")) -> None:
     """Print a material's parameters with units; write its uniaxial curves and its creep under the load history of
     Cabibihan et al. 2016 (ramp 0-1 s, hold to 6 s, release by 7 s, free to 17 s)."""
+    # lazy: the materials and their figures (numba, matplotlib: 0.55 s, measured on the 2-core machine)
+    from fingersim.materials import load_material
     from fingersim.post.material_plots import creep_response, material_figures, parameter_lines
-    from fingersim.units import parse_quantity
 
     try:
         rows = parameter_lines(name)
@@ -505,8 +503,6 @@ def materials_show(
             res = material_figures(name, out, stress=p)
             m = res["creep_metrics"]
         else:
-            from fingersim.materials import load_material
-
             m = creep_response(load_material(name), p).metrics
     except ValueError as err:
         err_console.print(f"[bold red]numerical failure:[/] {escape(str(err))}", highlight=False, soft_wrap=True)
@@ -582,7 +578,7 @@ def _study(cmd, name, out, quick, figures, scheduler, workers, overwrite, histor
 def demo(out: Path = typer.Option(Path("results"), "--out", "-o")) -> None:
     """Run the studies of both papers (lumped finger, skin recovery) and write their results and figures
     (what `make demo` runs)."""
-    from fingersim.studies.demo import run_demo
+    from fingersim.studies.demo import run_demo  # lazy: LAZY_API and the sweep machinery (1.4-1.6 s, measured)
 
     _quiet_dask()
     with _progress() as prog:

@@ -35,7 +35,7 @@ from urllib.parse import urlparse
 import dask
 from distributed import Client, LocalCluster, as_completed
 
-from fingersim import __version__
+from fingersim._version import __version__
 from fingersim.errors import CaseError
 from fingersim.sweep._plugins import IgnoreInterrupt
 from fingersim.sweep.task import RunSpec, execute, run_dir_name
