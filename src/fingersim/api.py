@@ -97,7 +97,7 @@ def write(result: Result, out: str | Path, *, figures: bool = True, overwrite: b
     """Write a result as the run directory ``out``, atomically: into a temporary directory beside
     it, moved into place when whole. An earlier run in ``out`` is replaced; any other content only
     with ``overwrite`` (CaseError otherwise, before anything is written). Returns ``out``."""
-    with atomic_directory(out, overwrite) as tmp:
+    with atomic_directory(out, overwrite, option="out", flag="overwrite=True") as tmp:
         write_files(result, tmp, figures=figures)
     return Path(out)
 

@@ -96,12 +96,15 @@ def is_run_directory(path: Path) -> bool:
     return isinstance(summary, dict) and "fingersim_version" in summary
 
 
-def check_output_dir(out: str | Path, overwrite: bool = False, option: str = "--out") -> Path:
+def check_output_dir(out: str | Path, overwrite: bool = False, option: str = "--out",
+                     flag: str = "--overwrite") -> Path:
     """Check, before anything runs, that a run can be written to ``out``. Returns it as a Path.
 
     Refused: an existing file, a symbolic link (fingersim follows no link it did not make), a
     place whose parent cannot be created or written, and a non-empty directory that is not an
-    earlier fingersim run (unless ``overwrite``)."""
+    earlier fingersim run (unless ``overwrite``). ``option`` and ``flag`` name the output and the
+    overwrite switch as the caller's user knows them (``--out``/``--overwrite`` on the command line,
+    ``out``/``overwrite=True`` in Python)."""
     out = Path(out)
     if out.is_symlink():
         raise CaseError(option, str(out), "is a symbolic link; give the directory itself")
@@ -121,15 +124,17 @@ def check_output_dir(out: str | Path, overwrite: bool = False, option: str = "--
             raise CaseError(option, str(out), f"cannot be read ({err.strerror or err})") from None
         if entries and not is_run_directory(out):
             raise CaseError(option, str(out), "holds files that are not a fingersim run; choose another "
-                            "directory, or --overwrite to replace its content")
+                            f"directory, or {flag} to replace its content")
     return out
 
 
 @contextmanager
-def atomic_directory(out: str | Path, overwrite: bool = False) -> Iterator[Path]:
+def atomic_directory(out: str | Path, overwrite: bool = False, option: str = "--out",
+                     flag: str = "--overwrite") -> Iterator[Path]:
     """Yield a fresh temporary directory beside ``out``; when the block ends without an error it
-    replaces ``out`` (an earlier run, an empty directory, or with ``overwrite`` anything)."""
-    out = check_output_dir(out, overwrite)
+    replaces ``out`` (an earlier run, an empty directory, or with ``overwrite`` anything).
+    ``option``, ``flag``: as for :func:`check_output_dir`."""
+    out = check_output_dir(out, overwrite, option, flag)
     parent = out.absolute().parent
     for old in parent.glob(f".{out.name}.*{PART}"):  # what a killed run into the same place left
         shutil.rmtree(old, ignore_errors=True)
