@@ -136,11 +136,16 @@ _ROUND_MULT = 4.0
 # Singularity threshold of the dense factorisations, relative to the largest entry.
 _SING_RTOL = 1e-14
 
+# numba compiles a function called from another jitted function with the caller's runtime flag
+# unless the callee sets it: the lumped kernel's stages run without the NRT, and basis_inverse
+# allocates, so these functions ask for it.
+JIT = dict(cache=True, _nrt=True)
+
 
 # --------------------------------------------------------------------------------------------
 # FC2D <-> LCP
 # --------------------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(**JIT)
 def fc2d_to_lcp(W, q, mu, M_out, q_out):
     """Build the LCP ``w = M z + q_lcp, 0 <= z _|_ w >= 0`` equivalent to the 2D Coulomb problem.
 
@@ -199,7 +204,7 @@ def fc2d_to_lcp(W, q, mu, M_out, q_out):
         q_out[a + 3] = 0.0
 
 
-@njit(cache=True)
+@njit(**JIT)
 def lcp_to_fc2d(z, p_out):
     """Map an FC2D-LCP solution back to the contact impulses.
 
@@ -219,7 +224,7 @@ def lcp_to_fc2d(z, p_out):
 # --------------------------------------------------------------------------------------------
 # Lemke
 # --------------------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(**JIT)
 def lemke_workspace(n):
     """Allocate the workspace of :func:`lemke` for an LCP of size ``n``.
 
@@ -238,7 +243,7 @@ def lemke_workspace(n):
     return np.zeros((n, n + 9))
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _lemke_scaling(M, tab, n):
     # Symmetric Ruiz equilibration D of M (column n+6): the LCP (D M D, D q) has the
     # solution z' = z / D, w' = D w, and D M D has rows and columns of max-norm ~1. This
@@ -266,7 +271,7 @@ def _lemke_scaling(M, tab, n):
         tab[i, cs] = np.exp2(np.round(np.log2(tab[i, cs])))
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _lemke_pivot(tab, r, n):
     # Product-form update of B^-1 for the entering column in column n+1, blocking row r;
     # keeps the row 1-norms of B^-1 in column n+8.
@@ -291,7 +296,7 @@ def _lemke_pivot(tab, r, n):
             tab[i, cr] = ni
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _lemke_residual(tab, M, n, xcol, j):
     # ||y - B x||_inf for x in column xcol and y = A_j (j >= 0: the column of variable j)
     # or y = D q stored in column n+7 (j < 0), on the scaled problem. B x is accumulated in
@@ -329,7 +334,7 @@ def _lemke_residual(tab, M, n, xcol, j):
     return rmax
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _lemke_rhs(tab, M, n):
     # b = B^-1 D q recomputed from B^-1 (not accumulated) into column n, and its error bound
     # into column n+4: product round-off plus ||B^-1_i||_1 times the measured residual.
@@ -352,7 +357,7 @@ def _lemke_rhs(tab, M, n):
         tab[i, n + 4] = e
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _lemke_column(tab, M, j, n):
     # Entering column a = B^-1 A_j of the scaled problem for variable j (w_k: A = e_k;
     # z_k: A = -D M[:, k] D_k) into column n+1 and its error bound into column n+5 (as in
@@ -386,7 +391,7 @@ def _lemke_column(tab, M, j, n):
         tab[i, n + 5] = e
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _lemke_select(tab, n, vz0):
     # Blocking row of the entering column by the lexicographic minimum-ratio test on the
     # rows of [b, B^-1] / a (a > 0), ties decided within the round-off bounds. Returns -1 if
@@ -457,7 +462,7 @@ def _lemke_select(tab, n, vz0):
     return rsel
 
 
-@njit(cache=True)
+@njit(**JIT)
 def _lemke_extract(tab, n, z, w, zbasic):
     # Basic variable values (column n) into z, w of the scaled problem (z0 dropped), and
     # zbasic.
@@ -475,7 +480,7 @@ def _lemke_extract(tab, n, z, w, zbasic):
             zbasic[v - n] = 1
 
 
-@njit(cache=True)
+@njit(**JIT)
 def lemke(M, q, z, w, zbasic, tab, max_pivots):
     """Solve ``w = M z + q, z >= 0, w >= 0, z . w = 0`` by Lemke's method, lexicographic rule.
 
@@ -639,7 +644,7 @@ def lemke(M, q, z, w, zbasic, tab, max_pivots):
 # --------------------------------------------------------------------------------------------
 # Warm start: complementary basis given
 # --------------------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(**JIT)
 def _feas_tol(q):
     qmax = 0.0
     for i in range(q.shape[0]):
@@ -648,7 +653,7 @@ def _feas_tol(q):
     return _FEAS_RTOL * (1.0 + qmax)
 
 
-@njit(cache=True)
+@njit(**JIT)
 def solve_basis(M, q, zbasic, z, w, lu_work, piv_work):
     """Solve the LCP in a given complementary basis and test its feasibility.
 
@@ -750,7 +755,7 @@ def solve_basis(M, q, zbasic, z, w, lu_work, piv_work):
     return ok
 
 
-@njit(cache=True)
+@njit(**JIT)
 def basis_inverse(M, zbasic, Binv_out):
     """Inverse of the complementary basis matrix, for the cached warm-start path.
 
@@ -825,7 +830,7 @@ def basis_inverse(M, zbasic, Binv_out):
     return True
 
 
-@njit(cache=True)
+@njit(**JIT)
 def basis_apply(Binv, M, q, zbasic, z, w):
     """Basic solution of the LCP in a cached basis: ``x_B = B^-1 q``, allocation-free.
 
@@ -878,7 +883,7 @@ def basis_apply(Binv, M, q, zbasic, z, w):
 # --------------------------------------------------------------------------------------------
 # Projected Gauss-Seidel on FC2D
 # --------------------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(**JIT)
 def _local_fc2d(a, b, c, d, rn, rt, mu):
     # Exact solution of the single-contact problem u = [[a, b], [c, d]] p + (rn, rt).
     # Cases in order: separation, stick, slide with u_T > 0, slide with u_T < 0.
@@ -912,7 +917,7 @@ def _local_fc2d(a, b, c, d, rn, rt, mu):
     return pn, pt
 
 
-@njit(cache=True)
+@njit(**JIT)
 def pgs_fc2d(W, q, mu, p, max_iter, tol):
     """Projected (block) Gauss-Seidel on the 2D Coulomb problem (NSGS), warm-started.
 
@@ -976,7 +981,7 @@ def pgs_fc2d(W, q, mu, p, max_iter, tol):
 # --------------------------------------------------------------------------------------------
 # Residuals
 # --------------------------------------------------------------------------------------------
-@njit(cache=True)
+@njit(**JIT)
 def _proj_cone2d(xn, xt, mu):
     # Euclidean projection onto K_mu = {(x_N, x_T): |x_T| <= mu x_N}.
     axt = abs(xt)
@@ -988,7 +993,7 @@ def _proj_cone2d(xn, xt, mu):
     return t, (mu * t if xt >= 0.0 else -mu * t)
 
 
-@njit(cache=True)
+@njit(**JIT)
 def fc2d_residual(W, q, mu, p):
     """Dimensionless natural-map residual of the 2D Coulomb problem (De Saxce form).
 
@@ -1044,7 +1049,7 @@ def fc2d_residual(W, q, mu, p):
     return rmax / (pmax + qmax + 1e-300)
 
 
-@njit(cache=True)
+@njit(**JIT)
 def lcp_residual(M, q, z):
     """Natural-map residual of an LCP: ``||min(z, M z + q)||_inf / (1 + ||q||_inf)``.
 

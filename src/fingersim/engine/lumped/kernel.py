@@ -1,8 +1,15 @@
 r"""The compiled time-stepping loop of the lumped finger (numba).
 
-One step, in a fixed order (the operators come from :mod:`.integrators`)::
+One step, in a fixed order (the operators come from :mod:`.integrators`), each stage a
+top-level function of this module::
 
-    predict -> contacts -> solve -> correct -> advance -> guards/record
+    predict    v_free = P (q_k, v_k, a(t), a(t + h/2), a(t + h))
+    contacts   index set: g_c + (h/2) u_N,c <= activation tolerance
+    solve      the one-step non-smooth problem u = W p + u_free (+ e u_N,k), 2D Coulomb
+    correct    v_{k+1} = v_free + G p
+    advance    q_{k+1} (Moreau DOFs), (q, v)_{k+1} (RK4 DOFs)
+    status     CSTATUS per contact, slip path, slip episodes; guards (rotation, finite state)
+    record     one row of the history every `every` steps
 
 The one-step non-smooth problem is reformulated as an LCP (:mod:`fingersim.engine.lcp`). The
 LCP matrix depends only on the set of active contacts, so the kernel keeps the last complementary
@@ -11,9 +18,16 @@ basis and its inverse: a step whose basis is unchanged costs one small mat-vec a
 solution is checked with the solver-independent residual ``fc2d_residual``; above the tolerance
 the kernel stops and reports the step (never a silently wrong trajectory).
 
-Kernels are pure functions over arrays: all state in and out, no allocation in the loop.
+Data, as MuJoCo's mjModel / mjData: :class:`KernelModel` (what the kernel reads: operators,
+model arrays, step constants), :class:`KernelState` (q, v, p, status, t: what a step advances),
+:class:`Workspace` (scratch arrays and the run's accumulators). They are NamedTuples of arrays and
+scalars, which numba takes as arguments (and caches); a scalar the kernel must update is a
+1-element array. Kernels are pure functions over them: all state in and out, no allocation in the
+loop.
 """
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -36,18 +50,115 @@ FAIL_NONFINITE = 3
 # contact status codes (CSTATUS)
 OPEN, STICK, SLIP = 0, 1, 2
 
-# fparams slots
-F_H, F_THETA_Q, F_E, F_TOL, F_ACT, F_MAXROT, F_IREF = range(7)
-# iparams slots
-I_EVERY, I_SOLVER, I_MAXIT = range(3)
-# ws_i slots (integer workspace carried between chunks)
-W_STEP, W_REC, W_NACT_CACHED, W_BASIS_OK, W_LEMKE, W_EPISODES, W_ANYSLIP, W_FAILSTEP, W_PARTIAL, \
-    W_GROSS = range(10)
-# ws_f slots (float accumulators)
-A_T, A_MAXPEN, A_MAXRES, A_ROT, A_FAILVAL = range(5)
+# KernelModel.solver
+LEMKE, PGS = 0, 1
 
 
-@njit(cache=True)
+class KernelModel(NamedTuple):
+    """What the kernel reads and never writes. Shapes: n = n_dof, np_ = Moreau DOFs
+    (``len(pred)``), nf = RK4 DOFs, nc = contacts, nl = load components, nt = load table points
+    (all components together)."""
+
+    # step operators (fingersim.engine.lumped.integrators.StepOperators)
+    pred: np.ndarray  # (np_,) int64, the Moreau DOFs
+    P: np.ndarray  # (np_, 2n + 3nl) [1/s | - | m/(N s)] predictor on (q, v, a(t), a(t+h/2), a(t+h))
+    G: np.ndarray  # (np_, 2nc) [1/kg] velocity change per contact impulse (N, T per contact)
+    W: np.ndarray  # (2nc, 2nc) [1/kg] Delassus operator, rows (N, T) per contact
+    cpos: np.ndarray  # (nc, 2) int64, where contact c's x and y DOFs are in `pred`
+    free: np.ndarray  # (nf,) int64, the RK4 DOFs (empty for the monolithic scheme)
+    R: np.ndarray  # (2nf, 2nf + 3np_ + 3nl) [mixed] RK4 step on (x_f, q_c0, v_c0, v_c1, a)
+    # model
+    X0c: np.ndarray  # (nc, 2) [m] reference positions of the contact nodes
+    plane_p: np.ndarray  # (2,) [m] a point of the plane
+    plane_n: np.ndarray  # (2,) [-] unit normal
+    plane_t: np.ndarray  # (2,) [-] unit tangent
+    mu: np.ndarray  # (max(nc, 1),) [-] friction coefficient per contact
+    mass_dof: np.ndarray  # (n,) [kg] mass of each DOF
+    Xrel: np.ndarray  # (n_node, 2) [m] reference positions about the mass centre
+    lt_time: np.ndarray  # (nt,) [s] load tables' times, component after component
+    lt_val: np.ndarray  # (nt,) [N] load tables' values
+    lt_off: np.ndarray  # (nl + 1,) int64, component l is lt_*[lt_off[l]:lt_off[l + 1]]
+    lt_ext: np.ndarray  # (nl,) bool, continue the last slope (True) or hold the last value
+    # step constants
+    h: float  # [s] time step
+    theta_q: float  # [-] position weight on the Moreau DOFs
+    e: float  # [-] Newton restitution
+    tol: float  # [-] accepted fc2d residual
+    act_tol: float  # [m] activation tolerance of the index set
+    max_rot: float  # [rad] rotation guard
+    inv_iref: float  # [1/(kg m^2)] 1 / polar moment of inertia about the mass centre
+    every: int  # record every n-th step
+    solver: int  # LEMKE or PGS
+    max_iter: int  # Lemke pivots / PGS sweeps per step
+
+
+class KernelState(NamedTuple):
+    """What a step advances (in/out)."""
+
+    t: np.ndarray  # (1,) [s] time
+    q: np.ndarray  # (n,) [m] displacement from the reference X0
+    v: np.ndarray  # (n,) [m/s] velocity
+    p: np.ndarray  # (2nc,) [N s] impulses of the last step, (normal, tangential) per contact
+    status: np.ndarray  # (nc,) int8 CSTATUS: OPEN, STICK, SLIP
+
+
+class Workspace(NamedTuple):
+    """Scratch arrays (overwritten every step) and the run's accumulators (carried between the
+    chunks of a run). Shapes as in :class:`KernelModel`; nc1 = max(nc, 1)."""
+
+    # scratch
+    xin: np.ndarray  # (2n + 3nl,) [m | m/s | N] predictor input (q_k, v_k, a)
+    a3: np.ndarray  # (3nl,) [N] load amplitudes at t, t + h/2, t + h
+    vfree: np.ndarray  # (np_,) [m/s] free velocity of the Moreau DOFs
+    v2: np.ndarray  # (np_,) [m/s] corrected velocity of the Moreau DOFs
+    q2: np.ndarray  # (n,) [m] new positions of the Moreau DOFs
+    zin: np.ndarray  # (2nf + 3np_ + 3nl,) [mixed] RK4 input (x_f, q_c0, v_c0, v_c1, a)
+    xfn: np.ndarray  # (2nf,) [m | m/s] RK4 output (q_f, v_f)
+    act: np.ndarray  # (nc1,) int64, the active contacts of this step
+    act_cached: np.ndarray  # (nc1,) int64, the active set of the cached LCP
+    Wact: np.ndarray  # (2nc, 2nc) [1/kg] Delassus operator of the active set
+    Mlcp: np.ndarray  # (4nc, 4nc) [mixed] LCP matrix of the active set
+    qlcp: np.ndarray  # (4nc,) [m/s] LCP vector
+    qloc: np.ndarray  # (2nc,) [m/s] free local velocity (N, T per active contact)
+    ploc: np.ndarray  # (2nc,) [N s] impulses per active contact
+    z: np.ndarray  # (4nc,) [mixed] LCP unknowns
+    w: np.ndarray  # (4nc,) [mixed] LCP slacks
+    zbasic: np.ndarray  # (4nc,) uint8, the complementary basis (1: z_i basic)
+    Binv: np.ndarray  # (4nc, 4nc) [mixed] inverse of the cached basis
+    Bred: np.ndarray  # (4nc, 2nc) [mixed] B^-1 folded onto (u_N, u_T) per contact
+    tab: np.ndarray  # (max(4nc, 1), max(4nc, 1) + 9) Lemke's tableau (lcp.lemke_workspace)
+    # LCP cache state
+    nact_cached: np.ndarray  # (1,) int64, size of the cached active set (-1: none)
+    basis_ok: np.ndarray  # (1,) int64, 1 if Binv/Bred hold a valid basis for that set
+    # accumulators
+    step: np.ndarray  # (1,) int64, steps taken in this run
+    n_rec: np.ndarray  # (1,) int64, rows of the record array written
+    lemke_calls: np.ndarray  # (1,) int64
+    episodes: np.ndarray  # (1,) int64, gross-slip episodes (every loaded contact slips)
+    partial_episodes: np.ndarray  # (1,) int64, partial-slip episodes (some contact slips)
+    gross_prev: np.ndarray  # (1,) int64, 1 if the last step was in gross slip
+    any_slip_prev: np.ndarray  # (1,) int64, 1 if some contact slipped in the last step
+    slip_path: np.ndarray  # (nc,) [m] accumulated |u_T| h while slipping
+    max_pen: np.ndarray  # (1,) [m] largest penetration -g
+    max_res: np.ndarray  # (1,) [-] largest accepted fc2d residual
+    rot: np.ndarray  # (1,) [rad] rigid rotation after the last step
+    fail_step: np.ndarray  # (1,) int64, the step that failed
+    fail_val: np.ndarray  # (1,) the failing value: the residual, -Lemke's code, or the rotation
+
+
+# Reassociation lets LLVM vectorise the mat-vec reductions; NaN/Inf semantics are kept
+# (no 'nnan'/'ninf') so that the non-finite guard still works.
+FASTMATH = {"reassoc", "contract", "arcp", "nsz"}
+
+# The loop and its stages are compiled without numba's reference-counting runtime (NRT): they
+# read arrays the caller owns and never allocate (numba refuses to compile an allocation here).
+# With the NRT, every container field read and every array argument costs an atomic reference
+# count update that numba cannot prune across loops and calls: measured, the step 2-5x slower.
+# The LCP solvers they call (fingersim.engine.lcp) keep the NRT.
+STAGE = dict(cache=True, fastmath=FASTMATH, _nrt=False)
+
+
+@njit(cache=True, _nrt=False)
 def _amplitudes(t, lt_time, lt_val, lt_off, lt_ext, out, j, nl):
     """a_l(t) for every load component l into out[j*nl + l] [N]."""
     for l in range(nl):
@@ -72,298 +183,318 @@ def _amplitudes(t, lt_time, lt_val, lt_off, lt_ext, out, j, nl):
             out[j * nl + l] = (1.0 - w) * lt_val[i] + w * lt_val[i + 1]
 
 
-# Reassociation lets LLVM vectorise the mat-vec reductions; NaN/Inf semantics are kept
-# (no 'nnan'/'ninf') so that the non-finite guard still works.
-FASTMATH = {"reassoc", "contract", "arcp", "nsz"}
-
-
-@njit(cache=True, fastmath=FASTMATH)
-def run_steps(n_steps, fparams, iparams,
-              # operators
-              pred, P, G, W, cpos, free, R,
-              # model
-              X0c, plane_p, plane_n, plane_t, mu, mass_dof, Xrel, lt_time, lt_val, lt_off, lt_ext,
-              # state (in/out)
-              q, v, p, status,
-              # workspace (in/out)
-              ws_i, ws_f, q2, v2, vfree, a3, act, act_cached, Wact, Mlcp, qlcp, qloc, ploc, z, w,
-              zbasic, Binv, Bred, tab, xin, zin, xfn, slip_path,
-              # records (out)
-              rec):
-    """Advance the state by n_steps. Returns a code (OK or FAIL_*); on failure the state
-    arrays hold the last good step and ws_i[W_FAILSTEP] the failing step."""
-    h = fparams[F_H]
-    thq = fparams[F_THETA_Q]
-    e = fparams[F_E]
-    tol = fparams[F_TOL]
-    act_tol = fparams[F_ACT]
-    max_rot = fparams[F_MAXROT]
-    inv_iref = fparams[F_IREF]
-    every = iparams[I_EVERY]
-    solver = iparams[I_SOLVER]
-    maxit = iparams[I_MAXIT]
+@njit(**STAGE)
+def predict(km, st, ws):
+    """v_free = P (q_k, v_k, a(t), a(t + h/2), a(t + h)) on the Moreau DOFs (ws.vfree); ws.a3
+    and ws.xin get the amplitudes and the predictor's input."""
+    q, v, P, xin, a3, vfree = st.q, st.v, km.P, ws.xin, ws.a3, ws.vfree
+    t, h = st.t[0], km.h
     n = q.shape[0]
-    npred = pred.shape[0]
-    nf = free.shape[0]
-    nc = cpos.shape[0]
-    nl = lt_off.shape[0] - 1
+    nl = km.lt_off.shape[0] - 1
     nz = 3 * nl
+    _amplitudes(t, km.lt_time, km.lt_val, km.lt_off, km.lt_ext, a3, 0, nl)
+    _amplitudes(t + 0.5 * h, km.lt_time, km.lt_val, km.lt_off, km.lt_ext, a3, 1, nl)
+    _amplitudes(t + h, km.lt_time, km.lt_val, km.lt_off, km.lt_ext, a3, 2, nl)
+    for j in range(n):
+        xin[j] = q[j]
+        xin[n + j] = v[j]
+    for j in range(nz):
+        xin[2 * n + j] = a3[j]
     nin = 2 * n + nz
-    nrin = R.shape[1]
+    for i in range(vfree.shape[0]):
+        s = 0.0
+        for j in range(nin):
+            s += P[i, j] * xin[j]
+        vfree[i] = s
 
-    for _ in range(n_steps):
-        t = ws_f[A_T]
-        # ---- predict ------------------------------------------------------------------
-        _amplitudes(t, lt_time, lt_val, lt_off, lt_ext, a3, 0, nl)
-        _amplitudes(t + 0.5 * h, lt_time, lt_val, lt_off, lt_ext, a3, 1, nl)
-        _amplitudes(t + h, lt_time, lt_val, lt_off, lt_ext, a3, 2, nl)
-        for j in range(n):
-            xin[j] = q[j]
-            xin[n + j] = v[j]
-        for j in range(nz):
-            xin[2 * n + j] = a3[j]
-        for i in range(npred):
-            s = 0.0
-            for j in range(nin):
-                s += P[i, j] * xin[j]
-            vfree[i] = s
-        # ---- contacts: index set from the gap predicted at mid-step --------------------
-        na = 0
-        for c in range(nc):
-            ix, iy = cpos[c, 0], cpos[c, 1]
-            dx = pred[ix]
-            dy = pred[iy]
-            gap = (X0c[c, 0] + q[dx] - plane_p[0]) * plane_n[0] + (X0c[c, 1] + q[dy] - plane_p[1]) * plane_n[1]
-            un = v[dx] * plane_n[0] + v[dy] * plane_n[1]
-            if gap + 0.5 * h * un <= act_tol:
-                act[na] = c
-                na += 1
-        # ---- solve the one-step non-smooth problem --------------------------------------
-        if na > 0:
-            same = na == ws_i[W_NACT_CACHED]
-            if same:
-                for k in range(na):
-                    if act[k] != act_cached[k]:
-                        same = False
-                        break
-            if not same:
-                for a_ in range(na):
-                    for b_ in range(na):
-                        for r in range(2):
-                            for s_ in range(2):
-                                Wact[2 * a_ + r, 2 * b_ + s_] = W[2 * act[a_] + r, 2 * act[b_] + s_]
-                for k in range(na):
-                    act_cached[k] = act[k]
-                ws_i[W_NACT_CACHED] = na
-                ws_i[W_BASIS_OK] = 0
-                fc2d_to_lcp(Wact[:2 * na, :2 * na], qloc[:2 * na], mu[:na], Mlcp[:4 * na, :4 * na],
-                            qlcp[:4 * na])
+
+@njit(**STAGE)
+def contacts(km, st, ws):
+    """The index set: the contacts whose gap predicted at mid-step is within the activation
+    tolerance, g + (h/2) u_N <= act_tol. Fills ws.act[:na]; returns na."""
+    q, v, pred, cpos, X0c, pp, pn, act = st.q, st.v, km.pred, km.cpos, km.X0c, km.plane_p, km.plane_n, ws.act
+    na = 0
+    for c in range(cpos.shape[0]):
+        dx = pred[cpos[c, 0]]
+        dy = pred[cpos[c, 1]]
+        gap = (X0c[c, 0] + q[dx] - pp[0]) * pn[0] + (X0c[c, 1] + q[dy] - pp[1]) * pn[1]
+        un = v[dx] * pn[0] + v[dy] * pn[1]
+        if gap + 0.5 * km.h * un <= km.act_tol:
+            act[na] = c
+            na += 1
+    return na
+
+
+@njit(**STAGE)
+def _local_problem(km, st, ws, na):
+    """The local problem of the active contacts: their Delassus operator and LCP matrix (rebuilt
+    only when the active set changes, which voids the cached basis) and the free local velocity
+    q_loc = (u_N + e u_N,k, u_T) per active contact [m/s]."""
+    act, act_cached, Wact, qloc, W = ws.act, ws.act_cached, ws.Wact, ws.qloc, km.W
+    same = na == ws.nact_cached[0]
+    if same:
+        for k in range(na):
+            if act[k] != act_cached[k]:
+                same = False
+                break
+    if not same:
+        for a_ in range(na):
+            for b_ in range(na):
+                for r in range(2):
+                    for s_ in range(2):
+                        Wact[2 * a_ + r, 2 * b_ + s_] = W[2 * act[a_] + r, 2 * act[b_] + s_]
+        for k in range(na):
+            act_cached[k] = act[k]
+        ws.nact_cached[0] = na
+        ws.basis_ok[0] = 0
+        fc2d_to_lcp(Wact[:2 * na, :2 * na], qloc[:2 * na], km.mu[:na], ws.Mlcp[:4 * na, :4 * na],
+                    ws.qlcp[:4 * na])
+    v, vfree, pred, cpos, pn, pt = st.v, ws.vfree, km.pred, km.cpos, km.plane_n, km.plane_t
+    for k in range(na):
+        c = act[k]
+        ix, iy = cpos[c, 0], cpos[c, 1]
+        un_k = v[pred[ix]] * pn[0] + v[pred[iy]] * pn[1]
+        qloc[2 * k] = vfree[ix] * pn[0] + vfree[iy] * pn[1] + km.e * un_k
+        qloc[2 * k + 1] = vfree[ix] * pt[0] + vfree[iy] * pt[1]
+
+
+@njit(**STAGE)
+def _cached_basis(km, ws, na):
+    """The fast path: the cached basis solves this step's LCP if its basic values are
+    non-negative. Returns (ok, residual); on ok ws.ploc[:2na] holds the impulses."""
+    ql = ws.qloc[:2 * na]
+    zz = ws.z[:4 * na]
+    zb = ws.zbasic
+    Bred = ws.Bred
+    # x_B = B^-1 q_lcp, and q_lcp is (u_N, u_T, -u_T, 0) per contact, so x_B = Bred @ (u_N, u_T)
+    xmax = 0.0
+    for i in range(4 * na):
+        sx = 0.0
+        for j in range(2 * na):
+            sx += Bred[i, j] * ql[j]
+        zz[i] = sx
+        if abs(sx) > xmax:
+            xmax = abs(sx)
+    ftol = 1e-12 * xmax
+    for i in range(4 * na):
+        if zz[i] < -ftol:
+            return False, 0.0
+        if zb[i] == 0 or zz[i] < 0.0:
+            zz[i] = 0.0
+    pl = ws.ploc[:2 * na]
+    lcp_to_fc2d(zz, pl)
+    res = fc2d_residual(ws.Wact[:2 * na, :2 * na], ql, km.mu[:na], pl)
+    # a nearly degenerate step can pass the sign test and still be wrong
+    return res <= km.tol, res
+
+
+@njit(**STAGE)
+def _lemke(km, ws, na):
+    """Lexicographic Lemke from scratch, its basis cached for the next steps; PGS if Lemke ends
+    on a ray. Returns (Lemke's code, residual); ws.ploc[:2na] holds the impulses."""
+    Ml = ws.Mlcp[:4 * na, :4 * na]
+    qq = ws.qlcp[:4 * na]
+    zz = ws.z[:4 * na]
+    zb = ws.zbasic[:4 * na]
+    Wa = ws.Wact[:2 * na, :2 * na]
+    ql = ws.qloc[:2 * na]
+    pl = ws.ploc[:2 * na]
+    mua = km.mu[:na]
+    for k in range(na):  # q of the LCP: rows (N, T+, T-, lambda) per contact
+        qq[4 * k] = ql[2 * k]
+        qq[4 * k + 1] = ql[2 * k + 1]
+        qq[4 * k + 2] = -ql[2 * k + 1]
+        qq[4 * k + 3] = 0.0
+    code = lemke(Ml, qq, zz, ws.w[:4 * na], zb, ws.tab, km.max_iter)
+    ws.lemke_calls[0] += 1
+    if code != 0:
+        # Lemke can end on a ray when W is only semi-definite (it is definite for distinct
+        # contact nodes): try PGS before giving up
+        ws.basis_ok[0] = 0
+        for k in range(2 * na):
+            pl[k] = 0.0
+        pgs_fc2d(Wa, ql, mua, pl, 100 * km.max_iter, 0.1 * km.tol)
+        return code, fc2d_residual(Wa, ql, mua, pl)
+    Bi = ws.Binv[:4 * na, :4 * na]
+    if basis_inverse(Ml, zb, Bi):
+        ws.basis_ok[0] = 1
+        Bred = ws.Bred
+        for i in range(4 * na):
             for k in range(na):
-                c = act[k]
-                ix, iy = cpos[c, 0], cpos[c, 1]
-                un_k = v[pred[ix]] * plane_n[0] + v[pred[iy]] * plane_n[1]
-                qloc[2 * k] = vfree[ix] * plane_n[0] + vfree[iy] * plane_n[1] + e * un_k
-                qloc[2 * k + 1] = vfree[ix] * plane_t[0] + vfree[iy] * plane_t[1]
-            Wa = Wact[:2 * na, :2 * na]
-            ql = qloc[:2 * na]
-            pl = ploc[:2 * na]
-            mua = mu[:na]
-            if solver == 0:
-                Ml = Mlcp[:4 * na, :4 * na]
-                qq = qlcp[:4 * na]
-                zz = z[:4 * na]
-                ww = w[:4 * na]
-                zb = zbasic[:4 * na]
-                Bi = Binv[:4 * na, :4 * na]
-                ok = False
+                Bred[i, 2 * k] = Bi[i, 4 * k]
+                Bred[i, 2 * k + 1] = Bi[i, 4 * k + 1] - Bi[i, 4 * k + 2]
+    else:
+        ws.basis_ok[0] = 0
+    lcp_to_fc2d(zz, pl)
+    return code, fc2d_residual(Wa, ql, mua, pl)
+
+
+@njit(**STAGE)
+def solve(km, st, ws, na):
+    """The one-step non-smooth problem of the active contacts ws.act[:na]: the impulses st.p
+    (zero on inactive contacts). Lemke: the cached basis, else all contacts separating (p = 0),
+    else Lemke from scratch; PGS: warm-started from the last step's impulses. Returns OK, or
+    FAIL_LCP with ws.fail_val the residual (or -Lemke's code)."""
+    p, act, ploc = st.p, ws.act, ws.ploc
+    if na == 0:
+        for k in range(p.shape[0]):
+            p[k] = 0.0
+        return OK
+    _local_problem(km, st, ws, na)
+    res = 0.0
+    if km.solver == LEMKE:
+        ok = False
+        if ws.basis_ok[0] == 1:
+            ok, res = _cached_basis(km, ws, na)
+        if not ok:
+            separating = True
+            for k in range(na):
+                if ws.qloc[2 * k] < 0.0:
+                    separating = False
+                    break
+            if separating:  # every contact opens: p = 0 solves it, no pivoting needed
+                for k in range(2 * na):
+                    ploc[k] = 0.0
                 res = 0.0
-                if ws_i[W_BASIS_OK] == 1:
-                    # cached basis: the basic variables are x_B = B^-1 q_lcp, and q_lcp is
-                    # (u_N, u_T, -u_T, 0) per contact, so x_B = Bred @ (u_N, u_T) directly
-                    xmax = 0.0
-                    for i in range(4 * na):
-                        sx = 0.0
-                        for j in range(2 * na):
-                            sx += Bred[i, j] * ql[j]
-                        zz[i] = sx
-                        if abs(sx) > xmax:
-                            xmax = abs(sx)
-                    ok = True
-                    ftol = 1e-12 * xmax
-                    for i in range(4 * na):
-                        if zz[i] < -ftol:
-                            ok = False
-                            break
-                        if zb[i] == 0 or zz[i] < 0.0:
-                            zz[i] = 0.0
-                    if ok:
-                        lcp_to_fc2d(zz, pl)
-                        res = fc2d_residual(Wa, ql, mua, pl)
-                        # a nearly degenerate step can pass the sign test and still be wrong
-                        ok = res <= tol
-                if not ok:
-                    separating = True
-                    for k in range(na):
-                        if ql[2 * k] < 0.0:
-                            separating = False
-                            break
-                    if separating:  # every contact opens: p = 0 solves it, no pivoting needed
-                        for k in range(2 * na):
-                            pl[k] = 0.0
-                        res = 0.0
-                        ok = True
-                if not ok:
-                    for k in range(na):  # q of the LCP: rows (N, T+, T-, lambda) per contact
-                        qq[4 * k] = ql[2 * k]
-                        qq[4 * k + 1] = ql[2 * k + 1]
-                        qq[4 * k + 2] = -ql[2 * k + 1]
-                        qq[4 * k + 3] = 0.0
-                    code = lemke(Ml, qq, zz, ww, zb, tab, maxit)
-                    ws_i[W_LEMKE] += 1
-                    if code != 0:
-                        # Lemke can end on a ray when W is only semi-definite (it is definite
-                        # for distinct contact nodes): try PGS before giving up
-                        for k in range(2 * na):
-                            pl[k] = 0.0
-                        pgs_fc2d(Wa, ql, mua, pl, 100 * maxit, 0.1 * tol)
-                        res = fc2d_residual(Wa, ql, mua, pl)
-                        if not res <= tol:
-                            ws_i[W_FAILSTEP] = ws_i[W_STEP]
-                            ws_f[A_FAILVAL] = -float(code)
-                            return FAIL_LCP
-                        ws_i[W_BASIS_OK] = 0
-                    elif basis_inverse(Ml, zb, Bi):
-                        ws_i[W_BASIS_OK] = 1
-                        for i in range(4 * na):
-                            for k in range(na):
-                                Bred[i, 2 * k] = Bi[i, 4 * k]
-                                Bred[i, 2 * k + 1] = Bi[i, 4 * k + 1] - Bi[i, 4 * k + 2]
-                    else:
-                        ws_i[W_BASIS_OK] = 0
-                    if code == 0:
-                        lcp_to_fc2d(zz, pl)
-                        res = fc2d_residual(Wa, ql, mua, pl)
-            else:
-                for k in range(na):  # warm start from the last step's impulses
-                    pl[2 * k] = p[2 * act[k]]
-                    pl[2 * k + 1] = p[2 * act[k] + 1]
-                pgs_fc2d(Wa, ql, mua, pl, maxit, 0.1 * tol)
-                res = fc2d_residual(Wa, ql, mua, pl)
-            if not res <= tol:
-                ws_i[W_FAILSTEP] = ws_i[W_STEP]
-                ws_f[A_FAILVAL] = res
+                ok = True
+        if not ok:
+            code, res = _lemke(km, ws, na)
+            if code != 0 and not res <= km.tol:
+                ws.fail_val[0] = -float(code)
                 return FAIL_LCP
-            if res > ws_f[A_MAXRES]:
-                ws_f[A_MAXRES] = res
-            for k in range(2 * nc):
-                p[k] = 0.0
-            for k in range(na):
-                p[2 * act[k]] = pl[2 * k]
-                p[2 * act[k] + 1] = pl[2 * k + 1]
-        else:
-            for k in range(2 * nc):
-                p[k] = 0.0
-        # ---- correct ---------------------------------------------------------------------
-        for i in range(npred):
-            s = vfree[i]
-            for k in range(na):
-                c = act[k]
-                s += G[i, 2 * c] * p[2 * c] + G[i, 2 * c + 1] * p[2 * c + 1]
-            v2[i] = s
-        # ---- advance ---------------------------------------------------------------------
-        if nf > 0:  # RK4 input (x_f, q_c0, v_c0, v_c1, a): the old state goes in first
-            for i in range(nf):
-                zin[i] = q[free[i]]
-                zin[nf + i] = v[free[i]]
-            for i in range(npred):
-                zin[2 * nf + i] = q[pred[i]]
-                zin[2 * nf + npred + i] = v[pred[i]]
-            for j in range(nz):
-                zin[2 * nf + 3 * npred + j] = a3[j]
-        for i in range(npred):
-            d = pred[i]
-            q2[d] = q[d] + h * (thq * v2[i] + (1.0 - thq) * v[d])
-        for i in range(npred):
-            v[pred[i]] = v2[i]
-            q[pred[i]] = q2[pred[i]]
-        if nf > 0:
-            for i in range(npred):  # v_c1; q_c1 is folded into R
-                zin[2 * nf + 2 * npred + i] = v[pred[i]]
-            for i in range(2 * nf):
-                s = 0.0
-                for j in range(nrin):
-                    s += R[i, j] * zin[j]
-                xfn[i] = s
-            for i in range(nf):
-                q[free[i]] = xfn[i]
-                v[free[i]] = xfn[nf + i]
-        # ---- status, accumulators, guards ------------------------------------------------
-        any_slip = False
-        n_loaded = 0
-        n_slip = 0
-        for c in range(nc):
-            ix, iy = cpos[c, 0], cpos[c, 1]
-            dx = pred[ix]
-            dy = pred[iy]
-            pn = p[2 * c]
-            pt = p[2 * c + 1]
-            gap = (X0c[c, 0] + q[dx] - plane_p[0]) * plane_n[0] + (X0c[c, 1] + q[dy] - plane_p[1]) * plane_n[1]
-            if -gap > ws_f[A_MAXPEN]:
-                ws_f[A_MAXPEN] = -gap
-            if pn <= 0.0:
-                status[c] = OPEN
-            else:
-                ut = v[dx] * plane_t[0] + v[dy] * plane_t[1]
-                n_loaded += 1
-                if abs(pt) >= mu[c] * pn * (1.0 - 1e-9) and abs(ut) > 0.0:
-                    status[c] = SLIP
-                    any_slip = True
-                    n_slip += 1
-                    slip_path[c] += abs(ut) * h
-                else:
-                    status[c] = STICK
-        # an episode is a maximal run of steps: gross slip = every loaded contact slips,
-        # partial slip = some contact slips
-        gross = n_loaded > 0 and n_slip == n_loaded
-        if gross and ws_i[W_GROSS] == 0:
-            ws_i[W_EPISODES] += 1
-        if any_slip and ws_i[W_ANYSLIP] == 0:
-            ws_i[W_PARTIAL] += 1
-        ws_i[W_GROSS] = 1 if gross else 0
-        ws_i[W_ANYSLIP] = 1 if any_slip else 0
-        rot = 0.0
-        for i in range(n // 2):
-            rot += mass_dof[2 * i] * (Xrel[i, 0] * q[2 * i + 1] - Xrel[i, 1] * q[2 * i])
-        rot *= inv_iref
-        ws_f[A_ROT] = rot
-        if not np.isfinite(rot):
-            ws_i[W_FAILSTEP] = ws_i[W_STEP]
-            return FAIL_NONFINITE
-        if abs(rot) > max_rot:
-            ws_i[W_FAILSTEP] = ws_i[W_STEP]
-            ws_f[A_FAILVAL] = rot
-            ws_f[A_T] = t + h
-            ws_i[W_STEP] += 1
-            _record(ws_i, ws_f, q, v, p, status, rec, True)
-            return FAIL_ROTATION
-        ws_f[A_T] = t + h
-        ws_i[W_STEP] += 1
-        if ws_i[W_STEP] % every == 0:
-            _record(ws_i, ws_f, q, v, p, status, rec, False)
+    else:
+        for k in range(na):  # warm start from the last step's impulses
+            ploc[2 * k] = p[2 * act[k]]
+            ploc[2 * k + 1] = p[2 * act[k] + 1]
+        Wa, ql, pl, mua = ws.Wact[:2 * na, :2 * na], ws.qloc[:2 * na], ploc[:2 * na], km.mu[:na]
+        pgs_fc2d(Wa, ql, mua, pl, km.max_iter, 0.1 * km.tol)
+        res = fc2d_residual(Wa, ql, mua, pl)
+    if not res <= km.tol:
+        ws.fail_val[0] = res
+        return FAIL_LCP
+    if res > ws.max_res[0]:
+        ws.max_res[0] = res
+    for k in range(p.shape[0]):
+        p[k] = 0.0
+    for k in range(na):
+        p[2 * act[k]] = ploc[2 * k]
+        p[2 * act[k] + 1] = ploc[2 * k + 1]
     return OK
 
 
-@njit(cache=True, inline="always")
-def _record(ws_i, ws_f, q, v, p, status, rec, force):
-    """One row of rec: (t, q, v, p, status)."""
-    r = ws_i[W_REC]
+@njit(**STAGE)
+def correct(km, st, ws, na):
+    """v_{k+1} = v_free + G p on the Moreau DOFs (into ws.v2)."""
+    G, p, act, vfree, v2 = km.G, st.p, ws.act, ws.vfree, ws.v2
+    for i in range(v2.shape[0]):
+        s = vfree[i]
+        for k in range(na):
+            c = act[k]
+            s += G[i, 2 * c] * p[2 * c] + G[i, 2 * c + 1] * p[2 * c + 1]
+        v2[i] = s
+
+
+@njit(**STAGE)
+def advance(km, st, ws):
+    """q_{k+1} = q_k + h (theta_q v_{k+1} + (1 - theta_q) v_k), v_{k+1} = ws.v2 on the Moreau
+    DOFs; the RK4 step (its stages collapsed into R) on the others. st.q, st.v in place."""
+    q, v, pred, free, R = st.q, st.v, km.pred, km.free, km.R
+    zin, q2, v2, a3, xfn = ws.zin, ws.q2, ws.v2, ws.a3, ws.xfn
+    h, thq = km.h, km.theta_q
+    npred = pred.shape[0]
+    nf = free.shape[0]
+    nz = a3.shape[0]
+    if nf > 0:  # RK4 input (x_f, q_c0, v_c0, v_c1, a): the old state goes in first
+        for i in range(nf):
+            zin[i] = q[free[i]]
+            zin[nf + i] = v[free[i]]
+        for i in range(npred):
+            zin[2 * nf + i] = q[pred[i]]
+            zin[2 * nf + npred + i] = v[pred[i]]
+        for j in range(nz):
+            zin[2 * nf + 3 * npred + j] = a3[j]
+    for i in range(npred):
+        d = pred[i]
+        q2[d] = q[d] + h * (thq * v2[i] + (1.0 - thq) * v[d])
+    for i in range(npred):
+        v[pred[i]] = v2[i]
+        q[pred[i]] = q2[pred[i]]
+    if nf > 0:
+        nrin = R.shape[1]
+        for i in range(npred):  # v_c1; q_c1 is folded into R
+            zin[2 * nf + 2 * npred + i] = v[pred[i]]
+        for i in range(2 * nf):
+            s = 0.0
+            for j in range(nrin):
+                s += R[i, j] * zin[j]
+            xfn[i] = s
+        for i in range(nf):
+            q[free[i]] = xfn[i]
+            v[free[i]] = xfn[nf + i]
+
+
+@njit(**STAGE)
+def update_status(km, st, ws):
+    """CSTATUS per contact from the step's impulses and slip velocity; the slip path, the
+    penetration and the slip episodes (an episode is a maximal run of steps: gross slip =
+    every loaded contact slips, partial slip = some contact slips)."""
+    q, v, p, status = st.q, st.v, st.p, st.status
+    pred, cpos, X0c, mu = km.pred, km.cpos, km.X0c, km.mu
+    pp, pn_, pt_ = km.plane_p, km.plane_n, km.plane_t
+    any_slip = False
+    n_loaded = 0
+    n_slip = 0
+    for c in range(cpos.shape[0]):
+        dx = pred[cpos[c, 0]]
+        dy = pred[cpos[c, 1]]
+        pn = p[2 * c]
+        pt = p[2 * c + 1]
+        gap = (X0c[c, 0] + q[dx] - pp[0]) * pn_[0] + (X0c[c, 1] + q[dy] - pp[1]) * pn_[1]
+        if -gap > ws.max_pen[0]:
+            ws.max_pen[0] = -gap
+        if pn <= 0.0:
+            status[c] = OPEN
+        else:
+            ut = v[dx] * pt_[0] + v[dy] * pt_[1]
+            n_loaded += 1
+            if abs(pt) >= mu[c] * pn * (1.0 - 1e-9) and abs(ut) > 0.0:
+                status[c] = SLIP
+                any_slip = True
+                n_slip += 1
+                ws.slip_path[c] += abs(ut) * km.h
+            else:
+                status[c] = STICK
+    gross = n_loaded > 0 and n_slip == n_loaded
+    if gross and ws.gross_prev[0] == 0:
+        ws.episodes[0] += 1
+    if any_slip and ws.any_slip_prev[0] == 0:
+        ws.partial_episodes[0] += 1
+    ws.gross_prev[0] = 1 if gross else 0
+    ws.any_slip_prev[0] = 1 if any_slip else 0
+
+
+@njit(**STAGE)
+def rigid_rotation(km, st):
+    """The linearised rigid rotation sum m (X - X_c) x u / sum m |X - X_c|^2 [rad]."""
+    Xrel, mass_dof, q = km.Xrel, km.mass_dof, st.q
+    rot = 0.0
+    for i in range(q.shape[0] // 2):
+        rot += mass_dof[2 * i] * (Xrel[i, 0] * q[2 * i + 1] - Xrel[i, 1] * q[2 * i])
+    return rot * km.inv_iref
+
+
+@njit(**STAGE)
+def record(st, ws, rec, force):
+    """One row (t, q, v, p, status) of rec, at row ws.n_rec."""
+    q, v, p, status = st.q, st.v, st.p, st.status
+    r = ws.n_rec[0]
     if r >= rec.shape[0]:
         if not force:
             return
         r = rec.shape[0] - 1  # overwrite the last slot with the failing state
     n = q.shape[0]
     m = p.shape[0]
-    rec[r, 0] = ws_f[A_T]
+    rec[r, 0] = st.t[0]
     for j in range(n):
         rec[r, 1 + j] = q[j]
         rec[r, 1 + n + j] = v[j]
@@ -371,4 +502,39 @@ def _record(ws_i, ws_f, q, v, p, status, rec, force):
         rec[r, 1 + 2 * n + j] = p[j]
     for j in range(status.shape[0]):
         rec[r, 1 + 2 * n + m + j] = status[j]
-    ws_i[W_REC] = r + 1
+    ws.n_rec[0] = r + 1
+
+
+@njit(**STAGE)
+def run_steps(n_steps, km, st, ws, rec):
+    """Advance the state by n_steps, recording into rec (n_rows, 1 + 2n + 3nc) from row
+    ws.n_rec. Returns OK or a FAIL_* code; on failure ws.fail_step is the failing step."""
+    for _ in range(n_steps):
+        predict(km, st, ws)
+        na = contacts(km, st, ws)
+        code = solve(km, st, ws, na)
+        if code != OK:
+            ws.fail_step[0] = ws.step[0]
+            return code
+        correct(km, st, ws, na)
+        advance(km, st, ws)
+        update_status(km, st, ws)
+        # guards
+        rot = rigid_rotation(km, st)
+        ws.rot[0] = rot
+        if not np.isfinite(rot):
+            ws.fail_step[0] = ws.step[0]
+            return FAIL_NONFINITE
+        t_new = st.t[0] + km.h
+        if abs(rot) > km.max_rot:
+            ws.fail_step[0] = ws.step[0]
+            ws.fail_val[0] = rot
+            st.t[0] = t_new
+            ws.step[0] += 1
+            record(st, ws, rec, True)
+            return FAIL_ROTATION
+        st.t[0] = t_new
+        ws.step[0] += 1
+        if ws.step[0] % km.every == 0:
+            record(st, ws, rec, False)
+    return OK

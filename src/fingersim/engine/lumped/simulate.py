@@ -75,38 +75,50 @@ class Trajectory:
     extra: dict = field(default_factory=dict)
 
 
-class Workspace:
-    """Preallocated arrays for the kernel (no allocation in the loop)."""
+def _int_slot(value: int = 0) -> np.ndarray:
+    """A mutable integer scalar of the kernel: (1,) int64."""
+    return np.full(1, value, dtype=np.int64)
 
-    def __init__(self, model: LumpedModel, ops: StepOperators):
-        nc = model.n_contact
-        n = model.n_dof
-        nl = len(model.loads)
-        self.ws_i = np.zeros(10, dtype=np.int64)
-        self.ws_f = np.zeros(5)
-        self.q2 = np.zeros(n)
-        self.v2 = np.zeros(len(ops.pred))
-        self.vfree = np.zeros(len(ops.pred))
-        self.a3 = np.zeros(3 * nl)
-        self.act = np.zeros(max(nc, 1), dtype=np.int64)
-        self.act_cached = np.full(max(nc, 1), -1, dtype=np.int64)
-        self.Wact = np.zeros((2 * nc, 2 * nc))
-        self.Mlcp = np.zeros((4 * nc, 4 * nc))
-        self.qlcp = np.zeros(4 * nc)
-        self.qloc = np.zeros(2 * nc)
-        self.ploc = np.zeros(2 * nc)
-        self.z = np.zeros(4 * nc)
-        self.w = np.zeros(4 * nc)
-        self.zbasic = np.zeros(4 * nc, dtype=np.uint8)
-        self.Binv = np.zeros((4 * nc, 4 * nc))
-        self.Bred = np.zeros((4 * nc, 2 * nc))
-        self.tab = lemke_workspace(max(4 * nc, 1))
-        nf = len(ops.free)
-        self.xin = np.zeros(2 * n + 3 * nl)
-        self.zin = np.zeros(2 * nf + 3 * len(ops.pred) + 3 * nl)
-        self.xfn = np.zeros(2 * nf)
-        self.slip_path = np.zeros(nc)
-        self.ws_i[K.W_NACT_CACHED] = -1
+
+def workspace(model: LumpedModel, ops: StepOperators) -> K.Workspace:
+    """The kernel's scratch arrays and zeroed accumulators for one run (no allocation in the loop)."""
+    nc = model.n_contact
+    n = model.n_dof
+    nl = len(model.loads)
+    npred = len(ops.pred)
+    nf = len(ops.free)
+    i1 = _int_slot
+    return K.Workspace(
+        xin=np.zeros(2 * n + 3 * nl), a3=np.zeros(3 * nl), vfree=np.zeros(npred), v2=np.zeros(npred),
+        q2=np.zeros(n), zin=np.zeros(2 * nf + 3 * npred + 3 * nl), xfn=np.zeros(2 * nf),
+        act=np.zeros(max(nc, 1), dtype=np.int64), act_cached=np.full(max(nc, 1), -1, dtype=np.int64),
+        Wact=np.zeros((2 * nc, 2 * nc)), Mlcp=np.zeros((4 * nc, 4 * nc)), qlcp=np.zeros(4 * nc),
+        qloc=np.zeros(2 * nc), ploc=np.zeros(2 * nc), z=np.zeros(4 * nc), w=np.zeros(4 * nc),
+        zbasic=np.zeros(4 * nc, dtype=np.uint8), Binv=np.zeros((4 * nc, 4 * nc)),
+        Bred=np.zeros((4 * nc, 2 * nc)), tab=lemke_workspace(max(4 * nc, 1)),
+        nact_cached=i1(-1), basis_ok=i1(), step=i1(), n_rec=i1(), lemke_calls=i1(), episodes=i1(),
+        partial_episodes=i1(), gross_prev=i1(), any_slip_prev=i1(), slip_path=np.zeros(nc),
+        max_pen=np.zeros(1), max_res=np.zeros(1), rot=np.zeros(1), fail_step=i1(), fail_val=np.zeros(1),
+    )
+
+
+def kernel_model(model: LumpedModel, ops: StepOperators, settings: Settings) -> K.KernelModel:
+    """The kernel's read-only view of one run: operators, model arrays, step constants."""
+    nc = model.n_contact
+    lt_time, lt_val, lt_off, lt_ext = _load_arrays(model)
+    Xrel, inv_iref = rotation_reference(model)
+    c = np.ascontiguousarray
+    return K.KernelModel(
+        pred=ops.pred, P=ops.P, G=ops.G, W=ops.W, cpos=ops.cpos, free=ops.free, R=ops.R,
+        X0c=c(model.X0[model.contact_nodes]), plane_p=c(model.plane_point, dtype=float),
+        plane_n=c(model.plane_normal, dtype=float), plane_t=c(model.plane_tangent, dtype=float),
+        mu=np.full(max(nc, 1), model.mu), mass_dof=np.repeat(model.mass, 2), Xrel=c(Xrel),
+        lt_time=lt_time, lt_val=lt_val, lt_off=lt_off, lt_ext=lt_ext,
+        h=float(settings.dt), theta_q=float(ops.theta_q), e=float(model.restitution),
+        tol=float(settings.tolerance), act_tol=float(model.activation_tolerance),
+        max_rot=float(settings.max_rotation), inv_iref=float(inv_iref), every=int(settings.every),
+        solver=K.LEMKE if settings.lcp == "lemke" else K.PGS, max_iter=int(settings.max_iterations),
+    )
 
 
 def _load_arrays(model: LumpedModel):
@@ -143,71 +155,47 @@ def simulate(model: LumpedModel, settings: Settings, state: LumpedState | None =
     n, nc = model.n_dof, model.n_contact
     # one row per record: (t, q, v, p, status), split into named arrays below
     rec = np.empty((n_rec, 1 + 2 * n + 3 * nc))
-    q, v, p, status = st.q.copy(), st.v.copy(), st.p.copy(), st.status.copy()
-    rec[0] = np.concatenate([[st.t], q, v, p, status])
+    kst = K.KernelState(t=np.full(1, float(st.t)), q=st.q.astype(float), v=st.v.astype(float),
+                        p=st.p.astype(float), status=st.status.astype(np.int8))
+    rec[0] = np.concatenate([kst.t, kst.q, kst.v, kst.p, kst.status])
+    ws = workspace(model, ops)
+    ws.n_rec[0] = 1
+    km = kernel_model(model, ops, settings)
 
-    ws = Workspace(model, ops)
-    ws.ws_f[K.A_T] = st.t
-    ws.ws_i[K.W_REC] = 1
-    Xrel, inv_iref = rotation_reference(model)
-    fparams = np.zeros(7)
-    fparams[K.F_H] = settings.dt
-    fparams[K.F_THETA_Q] = ops.theta_q
-    fparams[K.F_E] = model.restitution
-    fparams[K.F_TOL] = settings.tolerance
-    fparams[K.F_ACT] = model.activation_tolerance
-    fparams[K.F_MAXROT] = settings.max_rotation
-    fparams[K.F_IREF] = inv_iref
-    iparams = np.array([every, 0 if settings.lcp == "lemke" else 1, settings.max_iterations], dtype=np.int64)
-    lt_time, lt_val, lt_off, lt_ext = _load_arrays(model)
-    X0c = model.X0[model.contact_nodes].copy()
-    mu = np.full(max(nc, 1), model.mu)
-    mass_dof = np.repeat(model.mass, 2)
-
-    P, R = ops.P, ops.R
     chunk = chunk or max(1000, n_steps // 100)
     done = 0
     code = K.OK
     t0 = _time.perf_counter()
     while done < n_steps:
         m = min(chunk, n_steps - done)
-        code = K.run_steps(
-            m, fparams, iparams,
-            ops.pred, P, ops.G, ops.W, ops.cpos, ops.free, R,
-            X0c, model.plane_point, model.plane_normal, model.plane_tangent, mu, mass_dof, Xrel,
-            lt_time, lt_val, lt_off, lt_ext,
-            q, v, p, status,
-            ws.ws_i, ws.ws_f, ws.q2, ws.v2, ws.vfree, ws.a3, ws.act, ws.act_cached, ws.Wact,
-            ws.Mlcp, ws.qlcp, ws.qloc, ws.ploc, ws.z, ws.w, ws.zbasic, ws.Binv, ws.Bred, ws.tab, ws.xin,
-            ws.zin, ws.xfn, ws.slip_path,
-            rec)
-        done = int(ws.ws_i[K.W_STEP])
+        code = K.run_steps(m, km, kst, ws, rec)
+        done = int(ws.step[0])
         if progress is not None:
             progress(done, n_steps)
         if code != K.OK:
             break
     wall = _time.perf_counter() - t0
-    r = int(ws.ws_i[K.W_REC])
+    r = int(ws.n_rec[0])
     traj = Trajectory(
         t=rec[:r, 0].copy(), q=rec[:r, 1:1 + n].copy(), v=rec[:r, 1 + n:1 + 2 * n].copy(),
         p=rec[:r, 1 + 2 * n:1 + 2 * n + 2 * nc].copy(),
         status=rec[:r, 1 + 2 * n + 2 * nc:].astype(np.int8), dt=settings.dt,
-        steps=done, slip_path=ws.slip_path.copy(), episodes=int(ws.ws_i[K.W_EPISODES]),
-        partial_episodes=int(ws.ws_i[K.W_PARTIAL]),
-        max_penetration=max(0.0, float(ws.ws_f[K.A_MAXPEN])), max_residual=float(ws.ws_f[K.A_MAXRES]),
-        lemke_calls=int(ws.ws_i[K.W_LEMKE]), wall_time=wall,
-        extra={"final_rotation": float(ws.ws_f[K.A_ROT])},
+        steps=done, slip_path=ws.slip_path.copy(), episodes=int(ws.episodes[0]),
+        partial_episodes=int(ws.partial_episodes[0]),
+        max_penetration=max(0.0, float(ws.max_pen[0])), max_residual=float(ws.max_res[0]),
+        lemke_calls=int(ws.lemke_calls[0]), wall_time=wall,
+        extra={"final_rotation": float(ws.rot[0])},
     )
     if code != K.OK:
-        t_fail = st.t + (int(ws.ws_i[K.W_FAILSTEP]) + 1) * settings.dt
+        t_fail = st.t + (int(ws.fail_step[0]) + 1) * settings.dt
         traj.failure = _diagnose(code, ws, t_fail, model, settings)
         log.error(traj.failure)
         raise SimulationError(traj.failure, time=t_fail, partial=traj)
     return traj
 
 
-def _diagnose(code: int, ws: Workspace, t_fail: float, model: LumpedModel, settings: Settings) -> str:
-    val = float(ws.ws_f[K.A_FAILVAL])
+def _diagnose(code: int, ws: K.Workspace, t_fail: float, model: LumpedModel, settings: Settings) -> str:
+    val = float(ws.fail_val[0])
     if code == K.FAIL_ROTATION:
         return (f"the lattice overturned at t = {t_fail:.6g} s: its rigid rotation {val:.3g} rad "
                 f"exceeds guards.max_rotation = {settings.max_rotation:.3g} rad. The linearised "
