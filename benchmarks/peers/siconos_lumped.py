@@ -13,7 +13,7 @@ Model (Siconos vocabulary)
 
       M dv = (F - K q - C v) dt + dP
 
-* per contact node i one ``Interaction(NewtonImpactFrictionNSL(e, 0., mu, 2),
+* per contact node i one ``Interaction(NewtonImpactFrictionNSL(e, 0., mu_i, 2),
   LagrangianLinearTIR(H_i, b_i))`` with ``y = H_i q + b_i``:
   row 0 (normal, +y):  gap = X0[i,1] + q[2i+1] - plane_height,
   row 1 (tangent, +x): q[2i]  (only its velocity matters).
@@ -39,7 +39,8 @@ TimeStepping sources and checked on the installed build):
 
 Input keys (SI units; node i has DOFs 2i (x), 2i+1 (y)):
     M, K, C (n_dof, n_dof); q0, v0, F (n_dof,); X0 (n_node, 2);
-    contact_nodes (nc,) int; plane_height, mu, e, dt, theta scalars;
+    contact_nodes (nc,) int; mu (nc,) or a scalar (every contact);
+    plane_height, e, dt, theta scalars;
     n_steps int; record_every int (optional, default 1).
     Optional, normally absent: gamma (MoreauJeanOSI.setGamma) and
     activation_threshold (setConstraintActivationThreshold), to override the
@@ -113,7 +114,7 @@ def build(d):
     X0 = np.asarray(d["X0"], dtype=float).reshape(-1, 2)
     nodes = np.asarray(d["contact_nodes"], dtype=int).ravel()
     plane = _scalar(d, "plane_height")
-    mu = _scalar(d, "mu")
+    mu = np.broadcast_to(np.asarray(d["mu"], dtype=float), nodes.shape)  # (nc,) [-]
     e = _scalar(d, "e")
     dt = _scalar(d, "dt")
     theta = _scalar(d, "theta", 0.5)
@@ -132,13 +133,13 @@ def build(d):
     nsds.insertDynamicalSystem(ds)
 
     inters = []
-    for i in nodes:
+    for i, mu_i in zip(nodes, mu):
         H = np.zeros((2, n_dof))
         H[0, 2 * i + 1] = 1.0  # normal: y dof
         H[1, 2 * i] = 1.0      # tangent: x dof
         b = np.array([X0[i, 1] - plane, 0.0])
         rel = sk.LagrangianLinearTIR(H, b)
-        nsl = sk.NewtonImpactFrictionNSL(e, 0.0, mu, 2)
+        nsl = sk.NewtonImpactFrictionNSL(e, 0.0, float(mu_i), 2)
         inter = sk.Interaction(nsl, rel)
         nsds.link(inter, ds)
         inters.append(inter)

@@ -163,8 +163,8 @@ def test_physically_determined_quantities(runs):
             # gross slip: the plane supplies mu sum(p_N)/h = mu F_N on average, the rest accelerates
             sel = t >= 0.2
             a = 2.0 * np.polyfit(t[sel], x_cm[sel], 2)[0]
-            assert a == pytest.approx((FT - model.mu * FN) / model.total_mass, rel=1e-4), who
+            assert a == pytest.approx((FT - model.mu[0] * FN) / model.total_mass, rel=1e-4), who
         else:
-            assert FT < model.mu * FN
+            assert FT < model.mu[0] * FN
             assert abs(v_cm[-1]) < 1e-3, who  # at rest (classify.velocity_tolerance)
             assert np.abs(v[-1]).max() < 5e-3, who

@@ -29,7 +29,7 @@ def test_defaults_are_the_seed_finger():
     assert len(m.springs) == 38  # 12 horizontal + 10 vertical + 16 diagonals
     assert m.node_names[m.bone] == "s3"
     assert [m.node_names[c] for c in m.contact_nodes] == ["e1", "e2", "e3", "e4", "e5"]
-    assert m.mu == 1.5 and m.total_mass == pytest.approx(0.06)
+    assert m.mu.tolist() == [1.5] * 5 and m.total_mass == pytest.approx(0.06)
     # K is symmetric and annihilates rigid translations
     assert abs(m.K - m.K.T).max() == 0.0
     import numpy as np

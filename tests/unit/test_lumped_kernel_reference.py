@@ -14,10 +14,11 @@ from fingersim.model.lumped import build_lumped_model
 
 
 def solve_contacts(W, q_loc, mu):
+    """Impulses (2 nc,) [N s] of the active contacts, mu (nc,) [-] their coefficients."""
     nc = len(q_loc) // 2
     M = np.zeros((4 * nc, 4 * nc))
     q = np.zeros(4 * nc)
-    fc2d_to_lcp(W, q_loc, np.full(nc, mu), M, q)
+    fc2d_to_lcp(W, q_loc, mu, M, q)
     z, w = np.zeros(4 * nc), np.zeros(4 * nc)
     zb = np.zeros(4 * nc, dtype=np.uint8)
     assert lemke(M, q, z, w, zb, lemke_workspace(4 * nc), 1000) == 0
@@ -47,7 +48,7 @@ def reference_mj(model, q, v, t, h, theta):
         W = Ha @ np.linalg.solve(What, Ha.T)
         uloc = Ha @ vfree
         uloc[0::2] += model.restitution * (Ha @ v)[0::2]
-        p[rows] = solve_contacts(W, uloc, model.mu)
+        p[rows] = solve_contacts(W, uloc, model.mu[act])
     v1 = vfree + np.linalg.solve(What, H.T @ p)
     q1 = q + h * (theta * v1 + (1 - theta) * v)
     return q1, v1
@@ -72,7 +73,7 @@ def reference_split(model, q, v, t, h):
         W = Ha @ (Ha.T / m[cd][:, None])
         uloc = Ha @ vfree
         uloc[0::2] += model.restitution * (Ha @ v[cd])[0::2]
-        p[rows] = solve_contacts(W, uloc, model.mu)
+        p[rows] = solve_contacts(W, uloc, model.mu[act])
     vc1 = vfree + (Hc.T @ p) / m[cd]
     qc1 = qm[cd] + 0.5 * h * vc1
     # RK4 on the others, contact nodes linear in time over the step

@@ -50,7 +50,7 @@ class LumpedModel:
     K: np.ndarray  # (n_dof, n_dof) [N/m] network + load springs
     C: np.ndarray  # (n_dof, n_dof) [N s/m]
     contact_nodes: np.ndarray  # (n_contact,) int
-    mu: float  # [-]
+    mu: np.ndarray  # (n_contact,) [-] Coulomb friction coefficient of each contact
     restitution: float  # [-]
     plane_point: np.ndarray  # (2,) [m]
     plane_normal: np.ndarray  # (2,) [-]
@@ -60,6 +60,14 @@ class LumpedModel:
     activation_tolerance: float  # [m]
     lattice_shape: tuple[int, int] | None = None  # (rows, columns) for lattice models
     info: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        mu = np.array(self.mu, dtype=float, copy=True)  # the model is immutable: a private copy
+        if mu.shape != (self.n_contact,):
+            raise ValueError(f"mu has shape {mu.shape}: one coefficient per contact, ({self.n_contact},)")
+        if not np.all(np.isfinite(mu) & (mu >= 0.0)):
+            raise ValueError(f"mu = {mu.tolist()}: every coefficient must be finite and >= 0")
+        object.__setattr__(self, "mu", mu)
 
     @property
     def n_node(self) -> int:
@@ -268,7 +276,8 @@ def build_lumped_model(case: LumpedCase) -> LumpedModel:
 
     return LumpedModel(
         node_names=tuple(names), X0=X0, mass=mass, springs=springs, k=k, K=K, C=C,
-        contact_nodes=np.asarray(contacts, dtype=np.int64), mu=ct.mu, restitution=ct.restitution,
+        contact_nodes=np.asarray(contacts, dtype=np.int64), mu=np.full(len(contacts), ct.mu),
+        restitution=ct.restitution,
         plane_point=plane_point, plane_normal=normal, plane_tangent=tangent, loads=tuple(loads),
         bone=bone, activation_tolerance=ct.activation_tolerance, lattice_shape=shape,
         info={"alpha": m.damping.alpha, "beta": m.damping.beta, "gravity": m.gravity},

@@ -87,8 +87,9 @@ def load_ratio(model: LumpedModel, t: float) -> dict:
             f += (L.b * amplitude(L, t)).reshape(-1, 2).sum(0)
     FT = float(f @ model.plane_tangent)
     FN = float(-(f @ model.plane_normal))
-    r = FT / (model.mu * FN) if model.mu * FN > 0 else float("inf")
-    a_theory = (FT - model.mu * FN) / model.total_mass if r > 1 else 0.0
+    mu = float(model.mu.max(initial=0.0))  # one coefficient per contact; the case gives one for all
+    r = FT / (mu * FN) if mu * FN > 0 else float("inf")
+    a_theory = (FT - mu * FN) / model.total_mass if r > 1 else 0.0
     return {"F_T": FT, "F_N": FN, "r": r, "sliding_acceleration_theory": a_theory}
 
 

@@ -72,7 +72,7 @@ class KernelModel(NamedTuple):
     plane_p: np.ndarray  # (2,) [m] a point of the plane
     plane_n: np.ndarray  # (2,) [-] unit normal
     plane_t: np.ndarray  # (2,) [-] unit tangent
-    mu: np.ndarray  # (max(nc, 1),) [-] friction coefficient per contact
+    mu: np.ndarray  # (nc,) [-] friction coefficient of each contact, by contact id
     mass_dof: np.ndarray  # (n,) [kg] mass of each DOF
     Xrel: np.ndarray  # (n_node, 2) [m] reference positions about the mass centre
     lt_time: np.ndarray  # (nt,) [s] load tables' times, component after component
@@ -116,6 +116,7 @@ class Workspace(NamedTuple):
     xfn: np.ndarray  # (2nf,) [m | m/s] RK4 output (q_f, v_f)
     act: np.ndarray  # (nc1,) int64, the active contacts of this step
     act_cached: np.ndarray  # (nc1,) int64, the active set of the cached LCP
+    mu_act: np.ndarray  # (nc1,) [-] friction coefficients of the active contacts, mu[act[k]]
     Wact: np.ndarray  # (2nc, 2nc) [1/kg] Delassus operator of the active set
     Mlcp: np.ndarray  # (4nc, 4nc) [mixed] LCP matrix of the active set
     qlcp: np.ndarray  # (4nc,) [m/s] LCP vector
@@ -227,10 +228,11 @@ def contacts(km, st, ws):
 
 @njit(**STAGE)
 def _local_problem(km, st, ws, na):
-    """The local problem of the active contacts: their Delassus operator and LCP matrix (rebuilt
-    only when the active set changes, which voids the cached basis) and the free local velocity
-    q_loc = (u_N + e u_N,k, u_T) per active contact [m/s]."""
-    act, act_cached, Wact, qloc, W = ws.act, ws.act_cached, ws.Wact, ws.qloc, km.W
+    """The local problem of the active contacts: their Delassus operator, friction coefficients
+    and LCP matrix (gathered only when the active set changes, which voids the cached basis) and
+    the free local velocity q_loc = (u_N + e u_N,k, u_T) per active contact [m/s]. Arrays over
+    the active set are indexed by position k in it, arrays over the contacts by contact id."""
+    act, act_cached, Wact, qloc, W, mu_act = ws.act, ws.act_cached, ws.Wact, ws.qloc, km.W, ws.mu_act
     same = na == ws.nact_cached[0]
     if same:
         for k in range(na):
@@ -245,9 +247,10 @@ def _local_problem(km, st, ws, na):
                         Wact[2 * a_ + r, 2 * b_ + s_] = W[2 * act[a_] + r, 2 * act[b_] + s_]
         for k in range(na):
             act_cached[k] = act[k]
+            mu_act[k] = km.mu[act[k]]
         ws.nact_cached[0] = na
         ws.basis_ok[0] = 0
-        fc2d_to_lcp(Wact[:2 * na, :2 * na], qloc[:2 * na], km.mu[:na], ws.Mlcp[:4 * na, :4 * na],
+        fc2d_to_lcp(Wact[:2 * na, :2 * na], qloc[:2 * na], mu_act[:na], ws.Mlcp[:4 * na, :4 * na],
                     ws.qlcp[:4 * na])
     v, vfree, pred, cpos, pn, pt = st.v, ws.vfree, km.pred, km.cpos, km.plane_n, km.plane_t
     for k in range(na):
@@ -283,7 +286,7 @@ def _cached_basis(km, ws, na):
             zz[i] = 0.0
     pl = ws.ploc[:2 * na]
     lcp_to_fc2d(zz, pl)
-    res = fc2d_residual(ws.Wact[:2 * na, :2 * na], ql, km.mu[:na], pl)
+    res = fc2d_residual(ws.Wact[:2 * na, :2 * na], ql, ws.mu_act[:na], pl)
     # a nearly degenerate step can pass the sign test and still be wrong
     return res <= km.tol, res
 
@@ -299,7 +302,7 @@ def _lemke(km, ws, na):
     Wa = ws.Wact[:2 * na, :2 * na]
     ql = ws.qloc[:2 * na]
     pl = ws.ploc[:2 * na]
-    mua = km.mu[:na]
+    mua = ws.mu_act[:na]
     for k in range(na):  # q of the LCP: rows (N, T+, T-, lambda) per contact
         qq[4 * k] = ql[2 * k]
         qq[4 * k + 1] = ql[2 * k + 1]
@@ -366,7 +369,7 @@ def solve(km, st, ws, na):
         for k in range(na):  # warm start from the last step's impulses
             ploc[2 * k] = p[2 * act[k]]
             ploc[2 * k + 1] = p[2 * act[k] + 1]
-        Wa, ql, pl, mua = ws.Wact[:2 * na, :2 * na], ws.qloc[:2 * na], ploc[:2 * na], km.mu[:na]
+        Wa, ql, pl, mua = ws.Wact[:2 * na, :2 * na], ws.qloc[:2 * na], ploc[:2 * na], ws.mu_act[:na]
         pgs_fc2d(Wa, ql, mua, pl, km.max_iter, 0.1 * km.tol)
         res = fc2d_residual(Wa, ql, mua, pl)
     if not res <= km.tol:
