@@ -57,7 +57,6 @@ OPENBLAS_NUM_THREADS = 1 unless it is set (see its docstring).
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import gc
 import json
 import os
@@ -73,8 +72,9 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from fingersim.api import lumped_settings, shipped_case
-from fingersim.engine.lumped.simulate import Settings, simulate
+from fingersim.api import shipped_case
+from fingersim.case.lumped import Integrator, LumpedCase, Output
+from fingersim.engine.lumped.simulate import simulate
 from fingersim.model.lumped import LumpedModel, build_lumped_model
 
 CASE = "seed000_340gf"
@@ -85,16 +85,16 @@ SYSTEM_PYTHON = "/usr/bin/python3"
 COLD_CODE = r"""
 import json, time
 t0 = time.perf_counter()
-from fingersim.api import lumped_settings, shipped_case
+from fingersim.api import shipped_case
 from fingersim.engine.lumped.simulate import simulate
 from fingersim.model.lumped import build_lumped_model
 case = shipped_case(%r)
 model = build_lumped_model(case)
-settings = lumped_settings(case)
+sections = (case.integrator, case.solver, case.output, case.guards)
 t1 = time.perf_counter()
-simulate(model, settings)
+simulate(model, *sections)
 t2 = time.perf_counter()
-simulate(model, settings)
+simulate(model, *sections)
 t3 = time.perf_counter()
 print(json.dumps({"import_s": t1 - t0, "first_s": t2 - t1, "second_s": t3 - t2}))
 """
@@ -104,16 +104,28 @@ def _median(xs):
     return float(statistics.median(xs)) if xs else None
 
 
-def _timed_run(model: LumpedModel, settings: Settings) -> tuple[float, float]:
-    """(loop, end-to-end) time per step [us] of one simulate call."""
+def sections(case: LumpedCase, *, scheme: str | None = None, theta: float | None = None,
+             every: int | None = None, duration: float | None = None) -> tuple:
+    """The case's (integrator, solver, output, guards), with a changed scheme, theta, record
+    interval or duration [s]: the sections are built anew, so that they are validated."""
+    i = case.integrator
+    duration = i.duration if duration is None else duration
+    integrator = Integrator(scheme=scheme or i.scheme, theta=i.theta if theta is None else theta,
+                            dt=f"{float(i.dt)!r} s", duration=f"{float(duration)!r} s")
+    output = case.output if every is None else Output(every=every)
+    return integrator, case.solver, output, case.guards
+
+
+def _timed_run(model: LumpedModel, run: tuple) -> tuple[float, float]:
+    """(loop, end-to-end) time per step [us] of one simulate call with the sections ``run``."""
     gc.collect()
     t0 = time.perf_counter()
-    traj = simulate(model, settings)
+    traj = simulate(model, *run)
     t1 = time.perf_counter()
     return 1e6 * traj.wall_time / traj.steps, 1e6 * (t1 - t0) / traj.steps
 
 
-def warm(model: LumpedModel, base: Settings, reps_1s: int, reps_10s: int) -> dict:
+def warm(model: LumpedModel, case: LumpedCase, reps_1s: int, reps_10s: int) -> dict:
     """Median loop and end-to-end us/step for every (scheme, every, duration)."""
     configs = [(tag, every, dur) for dur in (1.0, 10.0) for tag in SCHEMES for every in (1, 100)]
     samples = {c: ([], []) for c in configs}
@@ -121,8 +133,7 @@ def warm(model: LumpedModel, base: Settings, reps_1s: int, reps_10s: int) -> dic
         for tag, every, dur in configs:
             if rep >= (reps_1s if dur == 1.0 else reps_10s):
                 continue
-            s = dataclasses.replace(base, scheme=SCHEMES[tag], every=every, duration=dur)
-            loop, e2e = _timed_run(model, s)
+            loop, e2e = _timed_run(model, sections(case, scheme=SCHEMES[tag], every=every, duration=dur))
             samples[(tag, every, dur)][0].append(loop)
             samples[(tag, every, dur)][1].append(e2e)
     return {c: {"loop": _median(v[0]), "e2e": _median(v[1]), "reps": len(v[0]),
@@ -188,12 +199,12 @@ def peer_input(model: LumpedModel, dt: float, n_steps: int, theta: float, every:
                 gamma=0.5, activation_threshold=model.activation_tolerance)
 
 
-def siconos_pairs(model: LumpedModel, base: Settings, n_pairs: int, n_steps: int, tmp: Path) -> dict:
+def siconos_pairs(model: LumpedModel, case: LumpedCase, n_pairs: int, n_steps: int, tmp: Path) -> dict:
     """Interleaved (fingersim theta-MJ, Siconos) runs of the same length."""
-    s = dataclasses.replace(base, scheme="theta_moreau_jean", theta=0.5, every=1,
-                            duration=n_steps * base.dt)
+    dt = case.integrator.dt
+    s = sections(case, scheme="theta_moreau_jean", theta=0.5, every=1, duration=n_steps * dt)
     fin, fout = tmp / "in.npz", tmp / "out.npz"
-    np.savez(fin, **peer_input(model, base.dt, n_steps, 0.5, 1))
+    np.savez(fin, **peer_input(model, dt, n_steps, 0.5, 1))
     fs, sic, ratio = [], [], []
     version = ""
     for _ in range(n_pairs):
@@ -247,12 +258,12 @@ def main(argv=None) -> int:
 
     case = shipped_case(CASE)
     model = build_lumped_model(case)
-    base = lumped_settings(case)
+    base = case.integrator
     shipped_tag = next(k for k, v in SCHEMES.items() if v == base.scheme)
 
     # first call in this process: compiles the kernel, or loads it from the cache
     t0 = time.perf_counter()
-    simulate(model, dataclasses.replace(base, duration=10 * base.dt))
+    simulate(model, *sections(case, duration=10 * base.dt))
     first_call_here = time.perf_counter() - t0
 
     print(f"fingersim lumped step benchmark: case {CASE}, {model.n_dof} DOF, "
@@ -260,7 +271,7 @@ def main(argv=None) -> int:
           f"{' (quick)' if quick else ''}")
     print(f"first simulate call in this process (compile or cache load): {first_call_here:.3f} s")
 
-    w = warm(model, base, reps_1s=7, reps_10s=3 if quick else 7)
+    w = warm(model, case, reps_1s=7, reps_10s=3 if quick else 7)
     print("\nwarm, us per step (median; loop = Trajectory.wall_time / steps, e2e = whole simulate)")
     print(f"{'scheme':<18} {'every':>5} {'run':>5} {'reps':>4} {'loop':>8} {'min':>8} {'max':>8} {'e2e':>8}")
     for (tag, every, dur), r in w.items():
@@ -282,7 +293,7 @@ def main(argv=None) -> int:
     print()
     if ok:
         with tempfile.TemporaryDirectory(prefix="fingersim_bench_") as tmp:
-            sic = siconos_pairs(model, base, n_pairs=3 if quick else 7,
+            sic = siconos_pairs(model, case, n_pairs=3 if quick else 7,
                                 n_steps=int(round(1.0 / base.dt)), tmp=Path(tmp))
         print(f"Siconos {sic['siconos_version']} peer (theta-Moreau-Jean 1/2, same activation rule), "
               f"{sic['pairs']} interleaved pairs of {sic['steps']} steps:")

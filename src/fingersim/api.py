@@ -32,15 +32,6 @@ def shipped_cases() -> list[str]:
     return shipped_case_names()
 
 
-def lumped_settings(case: LumpedCase):
-    from fingersim.engine.lumped.simulate import Settings
-
-    i, s = case.integrator, case.solver
-    return Settings(scheme=i.scheme, dt=i.dt, duration=i.duration, theta=i.theta, lcp=s.lcp,
-                    tolerance=s.tolerance, max_iterations=s.max_iterations, every=case.output.every,
-                    max_rotation=case.guards.max_rotation)
-
-
 def run(case, progress: Callable[[int, int], None] | None = None, *, check_stability: bool = True):
     """Run a validated case. Returns a result with ``.summary`` and ``.write(dir)``.
 
@@ -121,7 +112,7 @@ def _run_lumped(case: LumpedCase, progress, check_stability: bool):
     from fingersim.results.lumped import LumpedResult
 
     model = build_lumped_model(case)
-    settings = lumped_settings(case)
+    settings = case.integrator
     warnings: list[str] = []
     h_lim = math.inf
     if check_stability and case.guards.stability != "off":
@@ -153,7 +144,7 @@ def _run_lumped(case: LumpedCase, progress, check_stability: bool):
             "dt": settings.dt,
             "duration": float(traj.t[-1] - traj.t[0]),
             "scheme": settings.scheme,
-            "lcp_solver": settings.lcp,
+            "lcp_solver": case.solver.lcp,
             "stability_limit": h_lim,
             "final_rotation": traj.extra.get("final_rotation", 0.0),
             "wall_time": traj.wall_time,
@@ -168,7 +159,7 @@ def _run_lumped(case: LumpedCase, progress, check_stability: bool):
         return LumpedResult(case, model, traj, summary, chash, __version__, warnings)
 
     try:
-        traj = simulate(model, settings, progress=progress)
+        traj = simulate(model, case.integrator, case.solver, case.output, case.guards, progress=progress)
     except SimulationError as err:
         if err.partial is not None and len(err.partial.t) >= 2:
             err.partial = make_result(err.partial, f"failed: {err}")

@@ -35,14 +35,14 @@ cache is cold, ~10 s), so the default suite runs it.
 """
 from __future__ import annotations
 
-import dataclasses
 import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from fingersim.api import lumped_settings, shipped_case
+from fingersim.api import shipped_case
+from fingersim.case.lumped import Integrator, Output
 from fingersim.engine.lumped.simulate import simulate
 from fingersim.model.lumped import build_lumped_model
 
@@ -90,9 +90,9 @@ def runs(request, siconos, tmp_path_factory):
     """(model, fingersim trajectory, peer output dict) for one shipped case over DURATION."""
     case = shipped_case(CASES[request.param])
     model = build_lumped_model(case)
-    settings = dataclasses.replace(lumped_settings(case), scheme="theta_moreau_jean", theta=0.5,
-                                   duration=DURATION, every=1)
-    traj = simulate(model, settings)
+    settings = Integrator(scheme="theta_moreau_jean", theta=0.5, dt=f"{float(case.integrator.dt)!r} s",
+                          duration=f"{float(DURATION)!r} s")
+    traj = simulate(model, settings, case.solver, Output(every=1), case.guards)
     tmp = tmp_path_factory.mktemp(f"siconos_{request.param}")
     fin, fout = tmp / "in.npz", tmp / "out.npz"
     np.savez(fin, M=model.M, K=model.K, C=model.C, q0=np.zeros(model.n_dof), v0=np.zeros(model.n_dof),

@@ -78,8 +78,9 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from fingersim.case import parse_case
+from fingersim.case.lumped import Guards, Integrator, Output, Solver
 from fingersim.engine.lumped.integrators import step_operators
-from fingersim.engine.lumped.simulate import LumpedState, Settings, simulate
+from fingersim.engine.lumped.simulate import LumpedState, simulate
 from fingersim.errors import SimulationError
 from fingersim.model.lumped import LumpedModel, build_lumped_model
 
@@ -181,9 +182,10 @@ def run(model: LumpedModel, sc: Scenario, state: LumpedState | None = None):
     """The trajectory, recorded every step. A run stopped by the overturn guard (the lattice's
     free linearised rotation, a model limit) is checked up to where it stopped; any other
     failure (LCP, non-finite) propagates: it would be an engine bug."""
-    s = Settings(scheme=sc.scheme, dt=sc.dt, duration=sc.duration, theta=sc.theta, lcp=sc.lcp, every=1)
+    integrator = Integrator(scheme=sc.scheme, theta=sc.theta, dt=f"{float(sc.dt)!r} s",
+                            duration=f"{float(sc.duration)!r} s")
     try:
-        return simulate(model, s, state=state)
+        return simulate(model, integrator, Solver(lcp=sc.lcp), Output(every=1), Guards(), state=state)
     except SimulationError as err:
         if "overturned" not in str(err):
             raise
@@ -407,7 +409,8 @@ def test_zero_restitution_does_not_make_every_step_dissipative():
     pair = build_lumped_model(parse_case(case))
     st_ = LumpedState.at_rest(pair)
     st_.v[:] = [-0.1, 0.0, 0.1, 0.0]
-    traj_a = simulate(pair, Settings(dt=1e-4, duration=0.02), state=st_)
+    integrator = Integrator(dt="0.1 ms", duration="0.02 s")
+    traj_a = simulate(pair, integrator, Solver(), Output(), Guards(), state=st_)
 
     sc = Scenario(F_T=0.0, F_N=0.0, gravity=G0, lift=3e-4, duration=0.1)
     lattice = build(sc, damping=(0.0, 0.0))
@@ -448,7 +451,8 @@ def test_lemke_warm_start_never_stops_a_run(rows, columns, mu, load, dt):
     case = parse_case({"model": {"lattice": {"rows": rows, "columns": columns}}, "contact": {"mu": mu},
                        "loads": [load]})
     model = build_lumped_model(case)
-    traj = simulate(model, Settings(dt=dt, duration=0.05, lcp="lemke"))
+    integrator = Integrator(dt=f"{float(dt)!r} s", duration="0.05 s")
+    traj = simulate(model, integrator, Solver(lcp="lemke"), Output(), Guards())
     assert traj.max_residual <= 1e-9
     assert traj.lemke_calls >= 1
 

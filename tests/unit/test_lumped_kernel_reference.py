@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from fingersim.case import parse_case
+from fingersim.case.lumped import Guards, Integrator, Output, Solver
 from fingersim.engine.lcp import fc2d_to_lcp, lcp_to_fc2d, lemke, lemke_workspace
-from fingersim.engine.lumped.simulate import Settings, simulate
+from fingersim.engine.lumped.simulate import simulate
 from fingersim.model.lumped import build_lumped_model
 
 
@@ -110,7 +111,8 @@ def test_kernel_matches_stage_by_stage_reference(scheme, loads):
                        "model": {"gravity": "9.81 m/s^2"}})
     model = build_lumped_model(case)
     h, n_steps = 1e-4, 400
-    traj = simulate(model, Settings(scheme=scheme, dt=h, duration=n_steps * h, theta=0.5))
+    integrator = Integrator(scheme=scheme, theta=0.5, dt=f"{float(h)!r} s", duration=f"{float(n_steps * h)!r} s")
+    traj = simulate(model, integrator, Solver(), Output(), Guards())
     q, v = np.zeros(model.n_dof), np.zeros(model.n_dof)
     scale = 0.0
     for k in range(n_steps):

@@ -33,8 +33,9 @@ import pytest
 from scipy.optimize import brentq
 
 from fingersim.case import parse_case
+from fingersim.case.lumped import Guards, Integrator, Output, Solver
 from fingersim.engine.lumped.kernel import SLIP, STICK
-from fingersim.engine.lumped.simulate import LumpedState, Settings, simulate
+from fingersim.engine.lumped.simulate import LumpedState, simulate
 from fingersim.model.lumped import G0, build_lumped_model
 
 SCHEMES = ("theta_moreau_jean", "moreau_rk4")
@@ -77,7 +78,8 @@ def chain_case(n: int, *, stiffness: float, fdot: float, duration: float):
 
 def run(case, scheme: str, dt: float, duration: float, state=None):
     model = build_lumped_model(case)
-    traj = simulate(model, Settings(scheme=scheme, dt=dt, duration=duration), state=state)
+    integrator = Integrator(scheme=scheme, dt=f"{float(dt)!r} s", duration=f"{float(duration)!r} s")
+    traj = simulate(model, integrator, Solver(), Output(), Guards(), state=state)
     return model, traj
 
 
@@ -124,7 +126,8 @@ def test_launched_block_stopping_time_and_distance(scheme, v0, dt):
     model = build_lumped_model(block_case())
     state = LumpedState.at_rest(model)
     state.v[0] = v0
-    traj = simulate(model, Settings(scheme=scheme, dt=dt, duration=1.2 * v0 / (MU * GRAV)), state=state)
+    integrator = Integrator(scheme=scheme, dt=f"{float(dt)!r} s", duration=f"{float(1.2 * v0 / (MU * GRAV))!r} s")
+    traj = simulate(model, integrator, Solver(), Output(), Guards(), state=state)
     a = MU * GRAV
     T, D = v0 / a, v0 ** 2 / (2 * a)
     # While sliding, each step removes exactly a h from v (impulse mu m g h), so v_k is the exact
@@ -330,7 +333,8 @@ def test_seed_lattice_sliding_acceleration(scheme, grams):
     # Between the rows e and s of the lattice, the vertical links have d_x = 0 and the eight
     # diagonals d_x^2 = 1/2: sum(k d_x^2) = 8 * 5000 / 2 = 20000 N/m (bias 2.8e-4 at 0.1 ms).
     for dt in (1e-4, 5e-5):
-        traj = simulate(model, Settings(scheme=scheme, dt=dt, duration=1.0))
+        integrator = Integrator(scheme=scheme, dt=f"{float(dt)!r} s", duration="1.0 s")
+        traj = simulate(model, integrator, Solver(), Output(), Guards())
         sel = traj.t >= traj.t[-1] - 0.5
         # every loaded contact slides over the window (the rear lifts: open contacts are fine)
         assert np.all(traj.status[sel] != STICK)

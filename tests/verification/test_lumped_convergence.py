@@ -23,7 +23,8 @@ import numpy as np
 import pytest
 
 from fingersim.case import parse_case
-from fingersim.engine.lumped.simulate import LumpedState, Settings, simulate
+from fingersim.case.lumped import Guards, Integrator, Output, Solver
+from fingersim.engine.lumped.simulate import LumpedState, simulate
 from fingersim.model.lumped import build_lumped_model
 
 # ----------------------------------------------------------------------------------------
@@ -57,7 +58,8 @@ def oscillator_error(scheme: str, theta: float, dt: float, duration: float) -> f
     model = build_lumped_model(oscillator_case())
     state = LumpedState.at_rest(model)
     state.q[0], state.v[0] = OSC_X0, OSC_V0
-    traj = simulate(model, Settings(scheme=scheme, dt=dt, duration=duration, theta=theta), state=state)
+    integrator = Integrator(scheme=scheme, theta=theta, dt=f"{float(dt)!r} s", duration=f"{float(duration)!r} s")
+    traj = simulate(model, integrator, Solver(), Output(), Guards(), state=state)
     return float(np.abs(traj.q[:, 0] - oscillator_exact(traj.t)).max())
 
 
@@ -100,7 +102,8 @@ def split_chain_error(dt: float, *, beta: float, dashpot: float, duration: float
     x0[0], x0[2], x0[n] = 1e-3, -0.5e-3, 0.02  # q_cx, q_fx [m], v_cx [m/s]
     state = LumpedState.at_rest(model)
     state.q[:], state.v[:] = x0[:n], x0[n:]
-    traj = simulate(model, Settings(scheme="moreau_rk4", dt=dt, duration=duration), state=state)
+    integrator = Integrator(scheme="moreau_rk4", dt=f"{float(dt)!r} s", duration=f"{float(duration)!r} s")
+    traj = simulate(model, integrator, Solver(), Output(), Guards(), state=state)
     exact = modal_solution(model.M, model.K, model.C, x0, traj.t)
     return float(np.abs(traj.q - exact).max())
 
@@ -161,7 +164,8 @@ def final_e1_x(scheme: str, dt: float) -> float:
     case = parse_case({"loads": [{"node": "s3", "fx": "4.6 N", "fy": "-340 gf"}]})
     model = build_lumped_model(case)
     n = int(round(1.0 / dt))
-    traj = simulate(model, Settings(scheme=scheme, dt=dt, duration=n * dt, every=n))
+    integrator = Integrator(scheme=scheme, dt=f"{float(dt)!r} s", duration=f"{float(n * dt)!r} s")
+    traj = simulate(model, integrator, Solver(), Output(every=n), Guards())
     e1 = model.node_names.index("e1")
     return float(traj.q[-1, 2 * e1])
 

@@ -21,8 +21,9 @@ import numpy as np
 import pytest
 
 from fingersim.case import parse_case
+from fingersim.case.lumped import Guards, Integrator, Output, Solver
 from fingersim.engine.lumped.kernel import OPEN, SLIP, STICK
-from fingersim.engine.lumped.simulate import Settings, simulate
+from fingersim.engine.lumped.simulate import simulate
 from fingersim.model.lumped import build_lumped_model
 
 SCHEMES = ("theta_moreau_jean", "moreau_rk4")
@@ -50,7 +51,8 @@ def test_each_contact_uses_its_own_coefficient(scheme, lcp):
     model = three_blocks()
     assert model.mu.tolist() == MU.tolist()
     h = 1e-4
-    traj = simulate(model, Settings(scheme=scheme, dt=h, duration=0.1, lcp=lcp))
+    integrator = Integrator(scheme=scheme, dt=f"{float(h)!r} s", duration="0.1 s")
+    traj = simulate(model, integrator, Solver(lcp=lcp), Output(), Guards())
     f = traj.p[1:] / h  # (n_rec - 1, 2 nc) [N] mean contact force of each step
     fN, fT = f[:, 0::2], f[:, 1::2]
     status = traj.status[1:]

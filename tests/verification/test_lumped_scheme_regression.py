@@ -43,8 +43,9 @@ import numpy as np
 import pytest
 
 from fingersim.case import parse_case
+from fingersim.case.lumped import Guards, Integrator, Output, Solver
 from fingersim.engine.lumped.kernel import SLIP, STICK
-from fingersim.engine.lumped.simulate import Settings, simulate
+from fingersim.engine.lumped.simulate import simulate
 from fingersim.model.lumped import G0, build_lumped_model
 
 SCHEMES = ("theta_moreau_jean", "moreau_rk4")
@@ -65,7 +66,8 @@ def literal():
     out = {}
     for scheme in SCHEMES:
         for dt in DTS:
-            traj = simulate(model, Settings(scheme=scheme, dt=dt, duration=0.6))
+            integrator = Integrator(scheme=scheme, dt=f"{float(dt)!r} s", duration="0.6 s")
+            traj = simulate(model, integrator, Solver(), Output(), Guards())
             vx_cm = traj.v[:, 0::2] @ model.mass / model.total_mass
             sel = traj.t >= 0.3
             assert not np.any(traj.status[sel] == STICK), "a contact sticks: not the sliding regime"
@@ -80,7 +82,8 @@ def reading():
     out = {}
     for scheme in SCHEMES:
         for dt in DTS:
-            traj = simulate(model, Settings(scheme=scheme, dt=dt, duration=1.0))
+            integrator = Integrator(scheme=scheme, dt=f"{float(dt)!r} s", duration="1.0 s")
+            traj = simulate(model, integrator, Solver(), Output(), Guards())
             assert np.abs(traj.v[-1]).max() < 1e-6, "the finger has not stopped"
             slipping = np.nonzero((traj.status == SLIP).any(axis=1))[0]
             assert slipping.size and traj.episodes >= 1, "no stick-slip"

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import fingersim as fs
-from fingersim.api import lumped_settings
+from fingersim.case.lumped import Integrator
 from fingersim.engine.lumped.simulate import simulate
 from fingersim.engine.lumped.stability import spectral_radius, stability_limit
 from fingersim.model.lumped import build_lumped_model
@@ -39,15 +39,16 @@ def test_theta_mj_is_unconditionally_stable_for_theta_half(seed):
 def test_runs_below_the_limit_stay_bounded_and_above_it_blow_up(seed, factor, stable):
     case, model = seed
     h = stability_limit(model, "moreau_rk4")
-    st = dataclasses.replace(lumped_settings(case), scheme="moreau_rk4", dt=factor * h, duration=0.5)
+    integrator = Integrator(scheme="moreau_rk4", dt=f"{float(factor * h)!r} s", duration="0.5 s")
+    run = (integrator, case.solver, case.output, case.guards)
     if stable:
-        tr = simulate(model, st)
+        tr = simulate(model, *run)
         # bounded: the finger comes to rest (velocities of order the slip speed at most)
         assert np.abs(tr.v).max() < 1.0
         assert np.abs(tr.v[-1]).max() < 1e-3
     else:
         with pytest.raises(fs.SimulationError):
-            simulate(model, st)
+            simulate(model, *run)
 
 
 def test_dt_above_the_limit_warns_or_errors():

@@ -65,6 +65,7 @@ import numpy as np
 from pydantic import BaseModel
 from scipy.optimize import least_squares
 
+from fingersim.case.lumped import Integrator, Output
 from fingersim.errors import CaseError, SimulationError
 from fingersim.fit.data import MarkerData, file_sha256, read_markers
 from fingersim.fit.stats import Intervals, intervals
@@ -476,17 +477,15 @@ class _Simulator:
     """theta -> the simulated coordinates at the kept data times (counts the runs)."""
 
     def __init__(self, case, params, node_idx, axes, times):
-        from fingersim.api import lumped_settings
-
         self.case, self.params = case, params
         self.node_idx = node_idx  # (n_cols,) node index per residual column
         self.axes = axes  # (n_cols,) 0/1
         self.times = times  # (n,) model times
-        s = lumped_settings(case)
-        n_steps = int(math.ceil(max(times[-1], 0.0) / s.dt - 1e-9))
-        s.duration = max(n_steps, 1) * s.dt
-        s.every = 1
-        self.settings = s
+        i = case.integrator
+        n_steps = int(math.ceil(max(times[-1], 0.0) / i.dt - 1e-9))
+        self.integrator = Integrator(scheme=i.scheme, theta=i.theta, dt=f"{float(i.dt)!r} s",
+                                     duration=f"{float(max(n_steps, 1) * i.dt)!r} s")
+        self.output = Output(every=1)
         self.n_sim = 0
         self.failures = 0  # trial runs that raised SimulationError
 
@@ -498,7 +497,7 @@ class _Simulator:
         case = set_parameters(self.case, self.params, theta)
         model = build_lumped_model(case)
         self.n_sim += 1
-        traj = simulate(model, self.settings)
+        traj = simulate(model, self.integrator, case.solver, self.output, case.guards)
         X = model.X0[self.node_idx, self.axes][None, :] + traj.q[:, 2 * self.node_idx + self.axes]
         out = np.empty((len(self.times), len(self.node_idx)))
         for j in range(len(self.node_idx)):

@@ -11,6 +11,7 @@ from typing import Callable
 
 import numpy as np
 
+from fingersim.case.lumped import Guards, Integrator, Output, Solver
 from fingersim.engine.lcp import lemke_workspace
 from fingersim.engine.lumped import kernel as K
 from fingersim.engine.lumped.integrators import StepOperators, step_operators
@@ -36,21 +37,6 @@ class LumpedState:
     def at_rest(cls, model: LumpedModel) -> "LumpedState":
         return cls(0.0, np.zeros(model.n_dof), np.zeros(model.n_dof), np.zeros(2 * model.n_contact),
                    np.zeros(model.n_contact, dtype=np.int8))
-
-
-@dataclass
-class Settings:
-    """Numerical settings of one run, in SI (from the case's integrator/solver/guards)."""
-
-    scheme: str = "theta_moreau_jean"
-    dt: float = 1e-4  # [s]
-    duration: float = 1.0  # [s]
-    theta: float = 0.5
-    lcp: str = "lemke"
-    tolerance: float = 1e-9
-    max_iterations: int = 10000
-    every: int = 1
-    max_rotation: float = 0.2  # [rad]
 
 
 @dataclass
@@ -103,9 +89,9 @@ def workspace(model: LumpedModel, ops: StepOperators) -> K.Workspace:
     )
 
 
-def kernel_model(model: LumpedModel, ops: StepOperators, settings: Settings) -> K.KernelModel:
+def kernel_model(model: LumpedModel, ops: StepOperators, solver: Solver, output: Output,
+                 guards: Guards) -> K.KernelModel:
     """The kernel's read-only view of one run: operators, model arrays, step constants."""
-    nc = model.n_contact
     lt_time, lt_val, lt_off, lt_ext = _load_arrays(model)
     Xrel, inv_iref = rotation_reference(model)
     c = np.ascontiguousarray
@@ -115,10 +101,10 @@ def kernel_model(model: LumpedModel, ops: StepOperators, settings: Settings) -> 
         plane_n=c(model.plane_normal, dtype=float), plane_t=c(model.plane_tangent, dtype=float),
         mu=c(model.mu, dtype=float), mass_dof=np.repeat(model.mass, 2), Xrel=c(Xrel),
         lt_time=lt_time, lt_val=lt_val, lt_off=lt_off, lt_ext=lt_ext,
-        h=float(settings.dt), theta_q=float(ops.theta_q), e=float(model.restitution),
-        tol=float(settings.tolerance), act_tol=float(model.activation_tolerance),
-        max_rot=float(settings.max_rotation), inv_iref=float(inv_iref), every=int(settings.every),
-        solver=K.LEMKE if settings.lcp == "lemke" else K.PGS, max_iter=int(settings.max_iterations),
+        h=float(ops.h), theta_q=float(ops.theta_q), e=float(model.restitution),
+        tol=float(solver.tolerance), act_tol=float(model.activation_tolerance),
+        max_rot=float(guards.max_rotation), inv_iref=float(inv_iref), every=int(output.every),
+        solver=K.LEMKE if solver.lcp == "lemke" else K.PGS, max_iter=int(solver.max_iterations),
     )
 
 
@@ -142,16 +128,19 @@ def rotation_reference(model: LumpedModel):
     return Xrel, (1.0 / I if I > 0 else 0.0)
 
 
-def simulate(model: LumpedModel, settings: Settings, state: LumpedState | None = None,
-             progress: ProgressFn | None = None, chunk: int | None = None) -> Trajectory:
-    """Integrate ``model`` over ``settings.duration``. Raises SimulationError (with the
-    trajectory up to the last good step in ``.partial``) on a numerical failure."""
-    ops = step_operators(model, settings.scheme, settings.dt, settings.theta)
+def simulate(model: LumpedModel, integrator: Integrator, solver: Solver, output: Output, guards: Guards,
+             *, state: LumpedState | None = None, progress: ProgressFn | None = None) -> Trajectory:
+    """Integrate ``model`` over ``integrator.duration`` with the case's validated sections
+    (:mod:`fingersim.case.lumped`), from ``state`` (default: at rest at t = 0). Raises
+    SimulationError (with the trajectory up to the last good step in ``.partial``) on a
+    numerical failure."""
+    dt = integrator.dt
+    ops = step_operators(model, integrator.scheme, dt, integrator.theta)
     st = state if state is not None else LumpedState.at_rest(model)
-    n_steps = int(round(settings.duration / settings.dt))
+    n_steps = int(round(integrator.duration / dt))
     if n_steps < 1:
-        raise SimulationError(f"duration {settings.duration} s is shorter than one step dt = {settings.dt} s")
-    every = settings.every
+        raise SimulationError(f"duration {integrator.duration} s is shorter than one step dt = {dt} s")
+    every = output.every
     n_rec = n_steps // every + 1
     n, nc = model.n_dof, model.n_contact
     # one row per record: (t, q, v, p, status), split into named arrays below
@@ -161,9 +150,9 @@ def simulate(model: LumpedModel, settings: Settings, state: LumpedState | None =
     rec[0] = np.concatenate([kst.t, kst.q, kst.v, kst.p, kst.status])
     ws = workspace(model, ops)
     ws.n_rec[0] = 1
-    km = kernel_model(model, ops, settings)
+    km = kernel_model(model, ops, solver, output, guards)
 
-    chunk = chunk or max(1000, n_steps // 100)
+    chunk = max(1000, n_steps // 100)
     done = 0
     code = K.OK
     t0 = _time.perf_counter()
@@ -180,7 +169,7 @@ def simulate(model: LumpedModel, settings: Settings, state: LumpedState | None =
     traj = Trajectory(
         t=rec[:r, 0].copy(), q=rec[:r, 1:1 + n].copy(), v=rec[:r, 1 + n:1 + 2 * n].copy(),
         p=rec[:r, 1 + 2 * n:1 + 2 * n + 2 * nc].copy(),
-        status=rec[:r, 1 + 2 * n + 2 * nc:].astype(np.int8), dt=settings.dt,
+        status=rec[:r, 1 + 2 * n + 2 * nc:].astype(np.int8), dt=dt,
         steps=done, slip_path=ws.slip_path.copy(), episodes=int(ws.episodes[0]),
         partial_episodes=int(ws.partial_episodes[0]),
         max_penetration=max(0.0, float(ws.max_pen[0])), max_residual=float(ws.max_res[0]),
@@ -188,18 +177,19 @@ def simulate(model: LumpedModel, settings: Settings, state: LumpedState | None =
         extra={"final_rotation": float(ws.rot[0])},
     )
     if code != K.OK:
-        t_fail = st.t + (int(ws.fail_step[0]) + 1) * settings.dt
-        traj.failure = _diagnose(code, ws, t_fail, model, settings)
+        t_fail = st.t + (int(ws.fail_step[0]) + 1) * dt
+        traj.failure = _diagnose(code, ws, t_fail, integrator, solver, guards)
         log.error(traj.failure)
         raise SimulationError(traj.failure, time=t_fail, partial=traj)
     return traj
 
 
-def _diagnose(code: int, ws: K.Workspace, t_fail: float, model: LumpedModel, settings: Settings) -> str:
+def _diagnose(code: int, ws: K.Workspace, t_fail: float, integrator: Integrator, solver: Solver,
+              guards: Guards) -> str:
     val = float(ws.fail_val[0])
     if code == K.FAIL_ROTATION:
         return (f"the lattice overturned at t = {t_fail:.6g} s: its rigid rotation {val:.3g} rad "
-                f"exceeds guards.max_rotation = {settings.max_rotation:.3g} rad. The linearised "
+                f"exceeds guards.max_rotation = {guards.max_rotation:.3g} rad. The linearised "
                 "springs have a zero-energy rotation mode, so past this point the results are "
                 "meaningless (for the seed lattice this happens when F_T > 2 F_N while stuck, "
                 "or mu > 2 while sliding)")
@@ -208,9 +198,9 @@ def _diagnose(code: int, ws: K.Workspace, t_fail: float, model: LumpedModel, set
             what = {1: "ray termination (no solution found)", 2: "pivot limit"}.get(int(-val), "failure")
             return (f"the contact LCP failed at t = {t_fail:.6g} s: Lemke {what}; "
                     "the state of the last good step is kept")
-        hint = ("try solver.lcp = \"lemke\" or more solver.max_iterations" if settings.lcp == "pgs"
+        hint = ("try solver.lcp = \"lemke\" or more solver.max_iterations" if solver.lcp == "pgs"
                 else "the problem may be ill-posed (coincident contacts?) or solver.tolerance too tight")
         return (f"the contact LCP failed at t = {t_fail:.6g} s: complementarity residual {val:.3g} > "
-                f"solver.tolerance = {settings.tolerance:.3g} ({settings.lcp}); {hint}; "
+                f"solver.tolerance = {solver.tolerance:.3g} ({solver.lcp}); {hint}; "
                 "the state of the last good step is kept")
-    return f"non-finite state at t = {t_fail:.6g} s (dt = {settings.dt} s may be above the stability limit)"
+    return f"non-finite state at t = {t_fail:.6g} s (dt = {integrator.dt} s may be above the stability limit)"
