@@ -15,7 +15,7 @@ Figures
 warm
     After a first call has compiled (or loaded) the kernel: the median over >= 7 repetitions of
     a 1 s run (10^4 steps) and of a 10 s run (10^5 steps), recording every step (every = 1) and
-    every 100th step (every = 100). ``loop`` is ``Trajectory.wall_time / Trajectory.steps``
+    every 100th step (every = 100). ``loop`` is ``LumpedOutput.wall_time / LumpedOutput.steps``
     (the compiled time loop only, the chunked calls included); ``e2e`` is the end-to-end time of
     ``simulate`` per step (step operators, workspace and record allocation included). The
     configurations are interleaved within each repetition so that a drift of the machine's
@@ -272,7 +272,7 @@ def main(argv=None) -> int:
     print(f"first simulate call in this process (compile or cache load): {first_call_here:.3f} s")
 
     w = warm(model, case, reps_1s=7, reps_10s=3 if quick else 7)
-    print("\nwarm, us per step (median; loop = Trajectory.wall_time / steps, e2e = whole simulate)")
+    print("\nwarm, us per step (median; loop = LumpedOutput.wall_time / steps, e2e = whole simulate)")
     print(f"{'scheme':<18} {'every':>5} {'run':>5} {'reps':>4} {'loop':>8} {'min':>8} {'max':>8} {'e2e':>8}")
     for (tag, every, dur), r in w.items():
         print(f"{SCHEMES[tag]:<18} {every:>5d} {dur:>4g}s {r['reps']:>4d} {_fmt(r['loop']):>8} "

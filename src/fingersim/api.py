@@ -146,7 +146,7 @@ def _run_lumped(case: LumpedCase, progress, check_stability: bool):
             "scheme": settings.scheme,
             "lcp_solver": case.solver.lcp,
             "stability_limit": h_lim,
-            "final_rotation": traj.extra.get("final_rotation", 0.0),
+            "final_rotation": traj.final_rotation,
             "wall_time": traj.wall_time,
             "us_per_step": 1e6 * traj.wall_time / max(traj.steps, 1),
             "warnings": warnings,

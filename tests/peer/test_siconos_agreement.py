@@ -124,14 +124,14 @@ def test_peer_took_fingersim_activation_rule(runs):
 def test_contact_decisions_agree_at_every_step(runs):
     name, model, traj, peer = runs
     st_peer = _status(model, peer["pN"], peer["pT"], peer["v"])
-    diff = np.any(st_peer[1:] != traj.status[1:], axis=1)
+    diff = np.any(st_peer[1:] != traj.cstatus[1:], axis=1)
     k = _first(diff)
     assert k is None, (f"{name}: contact status differs first at step {k + 1} (t = {traj.t[k + 1]:.4f} s): "
-                       f"fingersim {traj.status[k + 1]}, Siconos {st_peer[k + 1]}")
+                       f"fingersim {traj.cstatus[k + 1]}, Siconos {st_peer[k + 1]}")
     # the runs are not trivial: contacts lift off, stick and slip
-    changes = np.count_nonzero(np.any(traj.status[2:] != traj.status[1:-1], axis=1))
+    changes = np.count_nonzero(np.any(traj.cstatus[2:] != traj.cstatus[1:-1], axis=1))
     assert changes >= 5
-    assert set(np.unique(traj.status[1:]).tolist()) == {0, 1, 2}
+    assert set(np.unique(traj.cstatus[1:]).tolist()) == {0, 1, 2}
 
 
 @pytest.mark.parametrize("what", ["q", "v", "p"])

@@ -124,4 +124,4 @@ def test_kernel_matches_stage_by_stage_reference(scheme, loads):
         # relative to the motion so far; round-off grows slowly over the steps
         assert abs(traj.q[k + 1] - q).max() <= 1e-11 * scale + 1e-18, k
     assert abs(traj.v[-1] - v).max() <= 1e-10 * abs(v).max()
-    assert (traj.status == 2).any()  # the comparison went through slipping steps
+    assert (traj.cstatus == 2).any()  # the comparison went through slipping steps

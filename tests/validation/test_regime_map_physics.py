@@ -35,7 +35,7 @@ def test_trajectories_scale_with_the_loads(base):
     b = fs.run(with_bone_load(base, 8.0, 6.0)).trajectory
     scale = np.abs(a.q).max()
     assert np.abs(2 * a.q - b.q).max() <= 1e-9 * scale
-    assert (a.status == b.status).all()
+    assert (a.cstatus == b.cstatus).all()
 
 
 def test_regime_depends_on_r_only(base, client):

@@ -34,7 +34,7 @@ from scipy.optimize import brentq
 
 from fingersim.case import parse_case
 from fingersim.case.lumped import Guards, Integrator, Output, Solver
-from fingersim.engine.lumped.kernel import SLIP, STICK
+from fingersim.engine.lumped.output import SLIP, STICK
 from fingersim.engine.lumped.simulate import LumpedState, simulate
 from fingersim.model.lumped import G0, build_lumped_model
 
@@ -100,7 +100,7 @@ def test_block_sticks_below_friction_limit(scheme, ratio):
     # impulses ~ F h = 5e-6 N s, i.e. ~1e-20 m. A slip of even 1e-9 mu m g would give
     # 1e-9 mu g t^2 / 2 ~ 6e-10 m, five orders above this bound.
     assert np.abs(traj.q[:, 0]).max() < 1e-15
-    assert np.all(traj.status[1:, 0] == STICK)
+    assert np.all(traj.cstatus[1:, 0] == STICK)
 
 
 @pytest.mark.parametrize("scheme", SCHEMES)
@@ -113,7 +113,7 @@ def test_block_slides_at_constant_acceleration(scheme, ratio):
     # only error is round-off accumulated over n = 5000 steps, ~ n eps |x|.
     n = len(traj.t)
     assert np.abs(traj.q[:, 0] - exact).max() <= 10 * n * EPS * exact.max()
-    assert np.all(traj.status[1:, 0] == SLIP)
+    assert np.all(traj.cstatus[1:, 0] == SLIP)
 
 
 # ----------------------------------------------------------------------------------------
@@ -133,7 +133,7 @@ def test_launched_block_stopping_time_and_distance(scheme, v0, dt):
     # While sliding, each step removes exactly a h from v (impulse mu m g h), so v_k is the exact
     # v(t_k) until the step in which the exact v crosses zero; that step ends stuck. Hence the
     # first stuck record is at t in [T, T + h): the stopping time is first order in h.
-    t_stop = first_time(traj, traj.status[:, 0] == STICK)
+    t_stop = first_time(traj, traj.cstatus[:, 0] == STICK)
     assert T - 1e-9 * dt <= t_stop < T + dt * (1 + 1e-9)
     # Distance: the trapezoidal rule is exact on every full sliding step; the last step starts
     # at r = v(t_N) in (0, a h] and adds h r / 2 instead of r^2 / (2a), an excess
@@ -143,7 +143,7 @@ def test_launched_block_stopping_time_and_distance(scheme, v0, dt):
     # ... and it stays stopped: no creep, no backward slip.
     after = traj.t >= t_stop
     assert np.ptp(traj.q[after, 0]) <= 1e-12 * D
-    assert np.all(traj.status[after, 0] == STICK)
+    assert np.all(traj.cstatus[after, 0] == STICK)
 
 
 # ----------------------------------------------------------------------------------------
@@ -174,9 +174,9 @@ def test_spring_pull_onset_and_velocity_history(scheme):
     # step at its midpoint (theta = 1/2 averages the affine load; the split evaluates it at
     # t + h/2), so the first slipping step is the first whose midpoint is past t1: it ends in
     # [t1 + h/2, t1 + 3h/2].
-    t_on = first_time(traj, traj.status[:, 0] == SLIP)
+    t_on = first_time(traj, traj.cstatus[:, 0] == SLIP)
     assert T1 + 0.5 * dt * (1 - 1e-6) <= t_on <= T1 + 1.5 * dt * (1 + 1e-6)
-    assert np.all(traj.status[1:, 0][traj.t[1:] < T1] == STICK)
+    assert np.all(traj.cstatus[1:, 0][traj.t[1:] < T1] == STICK)
 
     # Velocity: the excess force k V (t - t1) starts continuously from zero, so the onset only
     # costs an O((w h)^2) local error; then the trapezoidal rule (theta-MJ) lags in phase by
@@ -197,7 +197,7 @@ def test_spring_pull_onset_and_velocity_history(scheme):
 def test_spring_pull_stops_and_restarts_at_closed_form_times(scheme):
     dt = 1e-4
     traj = spring_pull(scheme, dt)
-    t, v, s = traj.t, traj.v[:, 0], traj.status[:, 0]
+    t, v, s = traj.t, traj.v[:, 0], traj.cstatus[:, 0]
     touch = T1 + 2 * math.pi / OMEGA * np.arange(1, 3)  # [s] where v = 0 (and v' = 0) again
     # The block never slides backward: v >= 0 up to round-off of v ~ V.
     assert v.min() >= -1e-12 * SPRING_V
@@ -235,7 +235,7 @@ def test_bouncing_ball_restitution_and_apexes(scheme, e, n_bounce, dt):
     # u- the velocity at the start of the step: exact up to round-off.
     ratio = v[impacts + 1] / v[impacts]
     assert np.abs(ratio + e).max() <= 1e-12
-    assert np.all(traj.status[impacts + 1, 0] == STICK)  # normal impulse > 0, no slip
+    assert np.all(traj.cstatus[impacts + 1, 0] == STICK)  # normal impulse > 0, no slip
 
     # Apexes. Free flight under constant g conserves y + v^2/(2g) exactly (trapezoidal rule),
     # so the error comes from the impacts only. The impact step k starts at y_k in
@@ -267,7 +267,7 @@ def test_chain_slip_front_onsets(scheme, fdot):
     n, dt = 5, 1e-4
     duration = (n + 0.5) * FRICTION / fdot
     _, traj = run(chain_case(n, stiffness=CHAIN_K, fdot=fdot, duration=duration), scheme, dt, duration)
-    onset = np.array([first_time(traj, traj.status[:, j] == SLIP) for j in range(n)])
+    onset = np.array([first_time(traj, traj.cstatus[:, j] == SLIP) for j in range(n)])
     quasi_static = np.arange(1, n + 1) * FRICTION / fdot
     assert np.all(np.isfinite(onset))
     assert np.all(np.diff(onset) > 0), f"onsets out of order: {onset} s"
@@ -337,8 +337,8 @@ def test_seed_lattice_sliding_acceleration(scheme, grams):
         traj = simulate(model, integrator, Solver(), Output(), Guards())
         sel = traj.t >= traj.t[-1] - 0.5
         # every loaded contact slides over the window (the rear lifts: open contacts are fine)
-        assert np.all(traj.status[sel] != STICK)
-        assert np.any(traj.status[sel] == SLIP)
+        assert np.all(traj.cstatus[sel] != STICK)
+        assert np.any(traj.cstatus[sel] == SLIP)
         vx_cm = traj.v[:, 0::2] @ model.mass / model.mass.sum()
         a_cm = np.polyfit(traj.t[sel], vx_cm[sel], 1)[0]
         a_bone = np.polyfit(traj.t[sel], traj.v[sel, 2 * model.bone], 1)[0]

@@ -22,7 +22,7 @@ import pytest
 
 from fingersim.case import parse_case
 from fingersim.case.lumped import Guards, Integrator, Output, Solver
-from fingersim.engine.lumped.kernel import OPEN, SLIP, STICK
+from fingersim.engine.lumped.output import OPEN, SLIP, STICK
 from fingersim.engine.lumped.simulate import simulate
 from fingersim.model.lumped import build_lumped_model
 
@@ -55,7 +55,7 @@ def test_each_contact_uses_its_own_coefficient(scheme, lcp):
     traj = simulate(model, integrator, Solver(lcp=lcp), Output(), Guards())
     f = traj.p[1:] / h  # (n_rec - 1, 2 nc) [N] mean contact force of each step
     fN, fT = f[:, 0::2], f[:, 1::2]
-    status = traj.status[1:]
+    status = traj.cstatus[1:]
     # a: never touches
     assert np.all(status[:, 0] == OPEN) and np.all(f[:, 0:2] == 0.0)
     # b: slides, the friction force at the cone's edge of its own coefficient

@@ -44,7 +44,7 @@ import pytest
 
 from fingersim.case import parse_case
 from fingersim.case.lumped import Guards, Integrator, Output, Solver
-from fingersim.engine.lumped.kernel import SLIP, STICK
+from fingersim.engine.lumped.output import SLIP, STICK
 from fingersim.engine.lumped.simulate import simulate
 from fingersim.model.lumped import G0, build_lumped_model
 
@@ -70,7 +70,7 @@ def literal():
             traj = simulate(model, integrator, Solver(), Output(), Guards())
             vx_cm = traj.v[:, 0::2] @ model.mass / model.total_mass
             sel = traj.t >= 0.3
-            assert not np.any(traj.status[sel] == STICK), "a contact sticks: not the sliding regime"
+            assert not np.any(traj.cstatus[sel] == STICK), "a contact sticks: not the sliding regime"
             out[scheme, dt] = float(np.polyfit(traj.t[sel], vx_cm[sel], 1)[0])
     return model, out
 
@@ -85,7 +85,7 @@ def reading():
             integrator = Integrator(scheme=scheme, dt=f"{float(dt)!r} s", duration="1.0 s")
             traj = simulate(model, integrator, Solver(), Output(), Guards())
             assert np.abs(traj.v[-1]).max() < 1e-6, "the finger has not stopped"
-            slipping = np.nonzero((traj.status == SLIP).any(axis=1))[0]
+            slipping = np.nonzero((traj.cstatus == SLIP).any(axis=1))[0]
             assert slipping.size and traj.episodes >= 1, "no stick-slip"
             rest = traj.q[-1].reshape(-1, 2)[model.contact_nodes]
             out[scheme, dt] = (rest, float(traj.t[slipping[-1]]))

@@ -18,14 +18,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from fingersim.engine.lumped.kernel import SLIP
-from fingersim.engine.lumped.simulate import Trajectory
+from fingersim.engine.lumped.output import SLIP, LumpedOutput
 from fingersim.model.lumped import LumpedModel
 
 REGIMES = ("no_slip", "stick_slip_then_stop", "steady_sliding", "accelerating")
 
 
-def bone_track(model: LumpedModel, traj: Trajectory):
+def bone_track(model: LumpedModel, traj: LumpedOutput):
     """Bone displacement and velocity along the plane: (s [m], v [m/s]), each (n_rec,)."""
     b = model.bone
     t_vec = model.plane_tangent
@@ -34,7 +33,7 @@ def bone_track(model: LumpedModel, traj: Trajectory):
     return s, v
 
 
-def classify(model: LumpedModel, traj: Trajectory, *, window: float, velocity_tolerance: float,
+def classify(model: LumpedModel, traj: LumpedOutput, *, window: float, velocity_tolerance: float,
              acceleration_tolerance: float, slip_tolerance: float) -> dict:
     """The regime and the numbers it was read from (SI)."""
     s, v = bone_track(model, traj)
@@ -49,7 +48,7 @@ def classify(model: LumpedModel, traj: Trajectory, *, window: float, velocity_to
     # the distance slid on the plane, at the contact that slid most (lifted nodes travel in the
     # air, which is not slip); per-contact paths are reported too
     slip = float(traj.slip_path.max()) if traj.slip_path.size else 0.0
-    slipping_at_end = bool(np.any(traj.status[-1] == SLIP)) if traj.status.size else False
+    slipping_at_end = bool(np.any(traj.cstatus[-1] == SLIP)) if traj.cstatus.size else False
     settled = True
     if traj.episodes == 0 or slip < slip_tolerance:
         regime = "no_slip"

@@ -43,7 +43,7 @@ def plot_contacts(result, path: Path) -> Path:
     a2.set_ylabel("tangential force fT [N]")
     a1.legend(ncol=5, fontsize=8)
     cmap = plt.matplotlib.colors.ListedColormap(["#dddddd", "#3b7dd8", "#d8553b"])
-    a3.imshow(tr.status.T, aspect="auto", interpolation="nearest", cmap=cmap, vmin=0, vmax=2,
+    a3.imshow(tr.cstatus.T, aspect="auto", interpolation="nearest", cmap=cmap, vmin=0, vmax=2,
               extent=(tr.t[0], tr.t[-1], len(m.contact_nodes) - 0.5, -0.5))
     a3.set_yticks(np.arange(len(m.contact_nodes)), [m.node_names[n] for n in m.contact_nodes])
     a3.set_ylabel("status")

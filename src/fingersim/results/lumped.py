@@ -24,7 +24,7 @@ from fingersim.results.io import atomic_path, write_json, write_text
 class LumpedResult:
     case: object  # LumpedCase
     model: object  # LumpedModel
-    trajectory: object  # Trajectory
+    trajectory: object  # LumpedOutput
     summary: dict
     case_hash: str
     version: str
@@ -54,7 +54,7 @@ class LumpedResult:
             cols[f"pT_{name} [N s]"] = tr.p[:, 2 * c + 1]
             cols[f"fN_{name} [N]"] = tr.p[:, 2 * c] / tr.dt
             cols[f"fT_{name} [N]"] = tr.p[:, 2 * c + 1] / tr.dt
-            cols[f"status_{name} [0 open,1 stick,2 slip]"] = tr.status[:, c].astype(np.int64)
+            cols[f"status_{name} [0 open,1 stick,2 slip]"] = tr.cstatus[:, c].astype(np.int64)
         return cols
 
     # ---- writing -----------------------------------------------------------------------
@@ -117,5 +117,5 @@ class LumpedResult:
                 ds("pT", tr.p[:, 1::2], "N s")
                 ds("fN", tr.p[:, 0::2] / tr.dt, "N")
                 ds("fT", tr.p[:, 1::2] / tr.dt, "N")
-                ds("status", tr.status, "-")
+                ds("status", tr.cstatus, "-")
         return path

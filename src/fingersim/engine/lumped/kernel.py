@@ -40,15 +40,9 @@ from fingersim.engine.lcp import (
     lemke,
     pgs_fc2d,
 )
-
-# return codes
-OK = 0
-FAIL_LCP = 1  # Lemke found no solution or the residual is above tolerance
-FAIL_ROTATION = 2  # the linearised lattice overturned
-FAIL_NONFINITE = 3
-
-# contact status codes (CSTATUS)
-OPEN, STICK, SLIP = 0, 1, 2
+from fingersim.engine.lumped.output import (  # the codes the kernel shares with the plain modules
+    FAIL_LCP, FAIL_NONFINITE, FAIL_ROTATION, OK, OPEN, SLIP, STICK,
+)
 
 # KernelModel.solver
 LEMKE, PGS = 0, 1
@@ -99,7 +93,7 @@ class KernelState(NamedTuple):
     q: np.ndarray  # (n,) [m] displacement from the reference X0
     v: np.ndarray  # (n,) [m/s] velocity
     p: np.ndarray  # (2nc,) [N s] impulses of the last step, (normal, tangential) per contact
-    status: np.ndarray  # (nc,) int8 CSTATUS: OPEN, STICK, SLIP
+    status: np.ndarray  # (nc,) int8 CSTATUS: OPEN, STICK, SLIP (fingersim.engine.lumped.output)
 
 
 class Workspace(NamedTuple):

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import logging
 import time as _time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -15,6 +15,9 @@ from fingersim.case.lumped import Guards, Integrator, Output, Solver
 from fingersim.engine.lcp import lemke_workspace
 from fingersim.engine.lumped import kernel as K
 from fingersim.engine.lumped.integrators import StepOperators, step_operators
+from fingersim.engine.lumped.output import (
+    FAIL_LCP, FAIL_ROTATION, OK, OPEN, RUN_STATUS, LumpedOutput,
+)
 from fingersim.errors import SimulationError
 from fingersim.model.lumped import LumpedModel
 
@@ -31,34 +34,12 @@ class LumpedState:
     q: np.ndarray  # (n_dof,) [m] displacement from the reference X0
     v: np.ndarray  # (n_dof,) [m/s]
     p: np.ndarray  # (2 n_contact,) [N s] last step's impulses, (normal, tangential) per contact
-    status: np.ndarray  # (n_contact,) int8: 0 open, 1 stick, 2 slip
+    cstatus: np.ndarray  # (n_contact,) int8 CSTATUS: OPEN, STICK, SLIP
 
     @classmethod
     def at_rest(cls, model: LumpedModel) -> "LumpedState":
         return cls(0.0, np.zeros(model.n_dof), np.zeros(model.n_dof), np.zeros(2 * model.n_contact),
-                   np.zeros(model.n_contact, dtype=np.int8))
-
-
-@dataclass
-class Trajectory:
-    """What a run produced: records every `every` steps plus exact per-step accumulators."""
-
-    t: np.ndarray  # (n_rec,) [s]
-    q: np.ndarray  # (n_rec, n_dof) [m]
-    v: np.ndarray  # (n_rec, n_dof) [m/s]
-    p: np.ndarray  # (n_rec, 2 nc) [N s] impulse of the step ending at t
-    status: np.ndarray  # (n_rec, nc) int8
-    dt: float  # [s]
-    steps: int
-    slip_path: np.ndarray  # (nc,) [m] accumulated |u_T| h while slipping
-    episodes: int  # gross-slip episodes: maximal runs of steps in which every loaded contact slips
-    partial_episodes: int  # maximal runs of steps in which some contact slips
-    max_penetration: float  # [m]
-    max_residual: float  # [-]
-    lemke_calls: int
-    wall_time: float  # [s]
-    failure: str | None = None
-    extra: dict = field(default_factory=dict)
+                   np.full(model.n_contact, OPEN, dtype=np.int8))
 
 
 def _int_slot(value: int = 0) -> np.ndarray:
@@ -129,11 +110,14 @@ def rotation_reference(model: LumpedModel):
 
 
 def simulate(model: LumpedModel, integrator: Integrator, solver: Solver, output: Output, guards: Guards,
-             *, state: LumpedState | None = None, progress: ProgressFn | None = None) -> Trajectory:
+             *, state: LumpedState | None = None, progress: ProgressFn | None = None) -> LumpedOutput:
     """Integrate ``model`` over ``integrator.duration`` with the case's validated sections
-    (:mod:`fingersim.case.lumped`), from ``state`` (default: at rest at t = 0). Raises
-    SimulationError (with the trajectory up to the last good step in ``.partial``) on a
-    numerical failure."""
+    (:mod:`fingersim.case.lumped`), from ``state`` (default: at rest at t = 0).
+
+    Raises SimulationError(message, time=..., partial=<LumpedOutput>) when a guard stops the run
+    (``partial.status == "stopped"``: the lattice overturned) or on a numerical failure
+    (``"failed"``: the LCP, a non-finite or unbounded state); ``partial`` holds the run up to
+    the last step that passed every guard."""
     dt = integrator.dt
     ops = step_operators(model, integrator.scheme, dt, integrator.theta)
     st = state if state is not None else LumpedState.at_rest(model)
@@ -146,7 +130,7 @@ def simulate(model: LumpedModel, integrator: Integrator, solver: Solver, output:
     # one row per record: (t, q, v, p, status), split into named arrays below
     rec = np.empty((n_rec, 1 + 2 * n + 3 * nc))
     kst = K.KernelState(t=np.full(1, float(st.t)), q=st.q.astype(float), v=st.v.astype(float),
-                        p=st.p.astype(float), status=st.status.astype(np.int8))
+                        p=st.p.astype(float), status=st.cstatus.astype(np.int8))
     rec[0] = np.concatenate([kst.t, kst.q, kst.v, kst.p, kst.status])
     ws = workspace(model, ops)
     ws.n_rec[0] = 1
@@ -154,7 +138,7 @@ def simulate(model: LumpedModel, integrator: Integrator, solver: Solver, output:
 
     chunk = max(1000, n_steps // 100)
     done = 0
-    code = K.OK
+    code = OK
     t0 = _time.perf_counter()
     while done < n_steps:
         m = min(chunk, n_steps - done)
@@ -162,38 +146,40 @@ def simulate(model: LumpedModel, integrator: Integrator, solver: Solver, output:
         done = int(ws.step[0])
         if progress is not None:
             progress(done, n_steps)
-        if code != K.OK:
+        if code != OK:
             break
     wall = _time.perf_counter() - t0
     r = int(ws.n_rec[0])
-    traj = Trajectory(
+    message, t_fail = None, None
+    if code != OK:
+        t_fail = st.t + (int(ws.fail_step[0]) + 1) * dt
+        message = _diagnose(code, ws, t_fail, integrator, solver, guards)
+    out = LumpedOutput(
         t=rec[:r, 0].copy(), q=rec[:r, 1:1 + n].copy(), v=rec[:r, 1 + n:1 + 2 * n].copy(),
         p=rec[:r, 1 + 2 * n:1 + 2 * n + 2 * nc].copy(),
-        status=rec[:r, 1 + 2 * n + 2 * nc:].astype(np.int8), dt=dt,
+        cstatus=rec[:r, 1 + 2 * n + 2 * nc:].astype(np.int8), dt=dt,
         steps=done, slip_path=ws.slip_path.copy(), episodes=int(ws.episodes[0]),
         partial_episodes=int(ws.partial_episodes[0]),
         max_penetration=max(0.0, float(ws.max_pen[0])), max_residual=float(ws.max_res[0]),
-        lemke_calls=int(ws.lemke_calls[0]), wall_time=wall,
-        extra={"final_rotation": float(ws.rot[0])},
+        lemke_calls=int(ws.lemke_calls[0]), final_rotation=float(ws.rot[0]),
+        status=RUN_STATUS[code], message=message, wall_time=wall,
     )
-    if code != K.OK:
-        t_fail = st.t + (int(ws.fail_step[0]) + 1) * dt
-        traj.failure = _diagnose(code, ws, t_fail, integrator, solver, guards)
-        log.error(traj.failure)
-        raise SimulationError(traj.failure, time=t_fail, partial=traj)
-    return traj
+    if code != OK:
+        (log.warning if out.status == "stopped" else log.error)(message)
+        raise SimulationError(message, time=t_fail, partial=out)
+    return out
 
 
 def _diagnose(code: int, ws: K.Workspace, t_fail: float, integrator: Integrator, solver: Solver,
               guards: Guards) -> str:
     val = float(ws.fail_val[0])
-    if code == K.FAIL_ROTATION:
+    if code == FAIL_ROTATION:
         return (f"the lattice overturned at t = {t_fail:.6g} s: its rigid rotation {val:.3g} rad "
                 f"exceeds guards.max_rotation = {guards.max_rotation:.3g} rad. The linearised "
                 "springs have a zero-energy rotation mode, so past this point the results are "
-                "meaningless (for the seed lattice this happens when F_T > 2 F_N while stuck, "
+                "meaningless (for the default 3 x 5 lattice this happens when F_T > 2 F_N while stuck, "
                 "or mu > 2 while sliding)")
-    if code == K.FAIL_LCP:
+    if code == FAIL_LCP:
         if val < 0:
             what = {1: "ray termination (no solution found)", 2: "pivot limit"}.get(int(-val), "failure")
             return (f"the contact LCP failed at t = {t_fail:.6g} s: Lemke {what}; "
