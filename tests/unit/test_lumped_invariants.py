@@ -355,6 +355,25 @@ def test_trapezoidal_energy_identity_and_contact_work_bound(sc):
 
 
 # ---------------------------------------------------------------------------------------------
+# the blow-up guard's energy balance holds with room to spare on sound runs
+# ---------------------------------------------------------------------------------------------
+@HYP
+@given(scenarios())
+@example(SEED_4P6N)
+@example(SEED_DROP)
+def test_kinetic_energy_stays_within_what_the_state_had_and_the_loads_put_in(sc):
+    """T_k <= E(0) + W_k, W the loads' work, is the work-energy theorem with the dissipation
+    dropped; the kernel stops a run at T > 4 (E(0) + W). A sound run stays within half of that
+    trip level (measured: T / (E(0) + W) <= 1 for theta-Moreau-Jean, <= 1.002 for the split)."""
+    model, traj = simulate_scenario(sc)
+    T = energy_terms(model, traj, sc.dt)
+    ke = 0.5 * np.einsum("ki,ij,kj->k", traj.v, model.M, traj.v)
+    e_in = T["E"][0] + np.concatenate([[0.0], np.cumsum(T["W_ext"])])
+    roundoff = IDENTITY_RTOL * T["scale"].max()  # E(0) of a tilted lattice is 0 up to round-off
+    assert np.all(ke <= 2.0 * e_in + roundoff), (float(np.max(ke / np.maximum(e_in, 1e-300))), sc)
+
+
+# ---------------------------------------------------------------------------------------------
 # free fall and landing with e = 0: energy never grows
 # ---------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("lcp", ["lemke", "pgs"])

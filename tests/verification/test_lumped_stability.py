@@ -87,3 +87,27 @@ def test_the_limit_is_remembered_per_model_matrices_not_per_load(seed):
     assert h4 < 0.9 * h  # stiffer, same damping: a smaller explicit limit (measured 0.81 h)
     st._CACHE.clear()
     assert st._search(model, "moreau_rk4", 0.5, 1e-8, 1e-1) == h
+
+
+@pytest.mark.parametrize("factor", [1.1, 1.3, 2.0])
+def test_an_unstable_run_stops_while_its_state_is_physical(seed, factor):
+    """Above the limit (guards.stability off or warn, which still runs it) the explicit split
+    grows without bound; the energy guard stops it once its kinetic energy passes 4 times what
+    the state had and the loads put in (kernel docstring), with the diagnosis."""
+    case, model = seed
+    h = stability_limit(model, "moreau_rk4")
+    integrator = Integrator(scheme="moreau_rk4", dt=f"{float(factor * h)!r} s", duration="0.5 s")
+    with pytest.raises(fs.SimulationError) as ei:
+        simulate(model, integrator, case.solver, case.output, case.guards)
+    out = ei.value.partial
+    assert out.status == "failed"
+    assert "grows without bound" in out.message and "above the stability limit" in out.message
+    # every record passed the guard: T <= 4 W, the loads' work recomputed here (at rest at t = 0)
+    m = np.repeat(model.mass, 2)
+    T = 0.5 * (m * out.v ** 2).sum(1)  # (n_rec,) [J]
+    F = np.array([model.force(t + 0.5 * out.dt) for t in out.t[:-1]])  # (n_rec - 1, n_dof) [N]
+    W = np.concatenate([[0.0], np.cumsum(out.dt * np.einsum("ki,ki->k", F, 0.5 * (out.v[:-1] + out.v[1:])))])
+    assert np.all(T <= 4.0 * W + 1e-300)
+    # so the last good state is physical: its speeds those of millijoules on a 60 g finger
+    assert W[-1] < 1e-2
+    assert np.abs(out.v).max() < 2.0 and np.abs(out.q).max() < 1e-2

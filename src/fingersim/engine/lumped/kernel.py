@@ -3,12 +3,15 @@ r"""The compiled time-stepping loop of the lumped finger (numba).
 One step, in a fixed order (the operators come from :mod:`.integrators`), each stage a
 top-level function of this module::
 
+    save       keep (t, p, status) of the step's start; predict keeps (q_k, v_k)
     predict    v_free = P (q_k, v_k, a(t), a(t + h/2), a(t + h))
     contacts   index set: g_c + (h/2) u_N,c <= activation tolerance
     solve      the one-step non-smooth problem u = W p + u_free (+ e u_N,k), 2D Coulomb
     correct    v_{k+1} = v_free + G p
     advance    q_{k+1} (Moreau DOFs), (q, v)_{k+1} (RK4 DOFs)
-    status     CSTATUS per contact, slip path, slip episodes; guards (rotation, finite state)
+    guards     finite state, bounded energy, rigid rotation (below); on a failure the state
+               goes back to the step's start and the run stops there
+    status     CSTATUS per contact, penetration, slip path, slip episodes
     record     one row of the history every `every` steps
 
 The one-step non-smooth problem is reformulated as an LCP (:mod:`fingersim.engine.lcp`). The
@@ -16,14 +19,39 @@ LCP matrix depends only on the set of active contacts, so the kernel keeps the l
 basis and its inverse: a step whose basis is unchanged costs one small mat-vec and a sign check
 (``x_B = B^-1 q``); otherwise lexicographic Lemke runs and the new basis is cached. Every step's
 solution is checked with the solver-independent residual ``fc2d_residual``; above the tolerance
-the kernel stops and reports the step (never a silently wrong trajectory).
+the kernel stops and reports the step (never a silently wrong trajectory). Arrays over the
+active set are indexed by position k in it (``act[k]`` is the contact), arrays over the contacts
+by contact id: the friction coefficients are gathered, ``mu_act[k] = mu[act[k]]``.
+
+Guards. A step that fails one leaves the state as it was at the step's start: the state and
+the last record are then the last step that passed every guard.
+
+* finite: q and v must stay finite;
+* bounded energy (an unstable explicit run, dt above the stability limit, grows exponentially
+  long before it overflows: it would reach metres and 1e5 m/s before any other guard fired).
+  With K, C symmetric positive semi-definite, E = 1/2 v^T M v + 1/2 q^T K q obeys
+  dE/dt = F.v - v^T C v + (contact power <= 0: Signorini p_N u_N = 0, Coulomb p_T u_T <= 0,
+  Newton restitution e <= 1): the work-energy theorem with dissipation dropped bounds the
+  kinetic energy T of the true motion by what the state had and the loads put in::
+
+      T(t) <= E(t) <= E(0) + W(t),    W(t) = int_0^t F . v ds
+
+  W by the midpoint rule of each step, h F(t + h/2) . (v_k + v_{k+1}) / 2 (E(0) plus its
+  round-off, see ``simulate.energy_in_start``). The guard stops a step whose T exceeds
+  4 (E(0) + W). Sound runs stay at T <= E(0) + W up to their discretisation error (measured
+  over 300 random property-test runs: the ratio <= 1 for theta-Moreau-Jean, <= 1.002 for the
+  explicit split), so the factor 4 never trips them, while an unstable mode, whose energy grows
+  by rho^2 > 1 per step and the loads' work on it by at most rho, crosses it within a few
+  ln 4 / ln rho steps of leaving the physical range;
+* rotation: the linearised lattice's rigid rotation must stay within guards.max_rotation (its
+  zero-energy rotation mode, see :mod:`fingersim.model.lumped`).
 
 Data, as MuJoCo's mjModel / mjData: :class:`KernelModel` (what the kernel reads: operators,
 model arrays, step constants), :class:`KernelState` (q, v, p, status, t: what a step advances),
 :class:`Workspace` (scratch arrays and the run's accumulators). They are NamedTuples of arrays and
 scalars, which numba takes as arguments (and caches); a scalar the kernel must update is a
 1-element array. Kernels are pure functions over them: all state in and out, no allocation in the
-loop.
+loop (compiled without numba's runtime, they cannot allocate).
 """
 from __future__ import annotations
 
@@ -41,7 +69,7 @@ from fingersim.engine.lcp import (
     pgs_fc2d,
 )
 from fingersim.engine.lumped.output import (  # the codes the kernel shares with the plain modules
-    FAIL_LCP, FAIL_NONFINITE, FAIL_ROTATION, OK, OPEN, SLIP, STICK,
+    FAIL_BLOWUP, FAIL_LCP, FAIL_NONFINITE, FAIL_ROTATION, OK, OPEN, SLIP, STICK,
 )
 
 # KernelModel.solver
@@ -73,6 +101,7 @@ class KernelModel(NamedTuple):
     lt_val: np.ndarray  # (nt,) [N] load tables' values
     lt_off: np.ndarray  # (nl + 1,) int64, component l is lt_*[lt_off[l]:lt_off[l + 1]]
     lt_ext: np.ndarray  # (nl,) bool, continue the last slope (True) or hold the last value
+    load_dirs: np.ndarray  # (nl, n) [-] b_l, the DOF-space direction of each load component
     # step constants
     h: float  # [s] time step
     theta_q: float  # [-] position weight on the Moreau DOFs
@@ -101,7 +130,8 @@ class Workspace(NamedTuple):
     chunks of a run). Shapes as in :class:`KernelModel`; nc1 = max(nc, 1)."""
 
     # scratch
-    xin: np.ndarray  # (2n + 3nl,) [m | m/s | N] predictor input (q_k, v_k, a)
+    xin: np.ndarray  # (2n + 3nl,) [m | m/s | N] predictor input (q_k, v_k, a): its (q_k, v_k) is
+    #                  also the state at the step's start, which a failed step goes back to
     a3: np.ndarray  # (3nl,) [N] load amplitudes at t, t + h/2, t + h
     vfree: np.ndarray  # (np_,) [m/s] free velocity of the Moreau DOFs
     v2: np.ndarray  # (np_,) [m/s] corrected velocity of the Moreau DOFs
@@ -122,6 +152,10 @@ class Workspace(NamedTuple):
     Binv: np.ndarray  # (4nc, 4nc) [mixed] inverse of the cached basis
     Bred: np.ndarray  # (4nc, 2nc) [mixed] B^-1 folded onto (u_N, u_T) per contact
     tab: np.ndarray  # (max(4nc, 1), max(4nc, 1) + 9) Lemke's tableau (lcp.lemke_workspace)
+    # the rest of the state at the start of the step (q_k, v_k: in xin), restored when a guard fails
+    t_start: np.ndarray  # (1,) [s]
+    p_start: np.ndarray  # (2nc,) [N s]
+    status_start: np.ndarray  # (nc,) int8
     # LCP cache state
     nact_cached: np.ndarray  # (1,) int64, size of the cached active set (-1: none)
     basis_ok: np.ndarray  # (1,) int64, 1 if Binv/Bred hold a valid basis for that set
@@ -137,8 +171,11 @@ class Workspace(NamedTuple):
     max_pen: np.ndarray  # (1,) [m] largest penetration -g
     max_res: np.ndarray  # (1,) [-] largest accepted fc2d residual
     rot: np.ndarray  # (1,) [rad] rigid rotation after the last step
+    energy_in: np.ndarray  # (1,) [J] E(0) + W(t): the energy the state had and the loads put in
     fail_step: np.ndarray  # (1,) int64, the step that failed
-    fail_val: np.ndarray  # (1,) the failing value: the residual, -Lemke's code, or the rotation
+    fail_val: np.ndarray  # (1,) the failing value: the residual, -Lemke's code, the kinetic
+    #                       energy [J] or the rotation [rad]
+    fail_ref: np.ndarray  # (1,) what it was held against: E(0) + W [J] for the blow-up guard
 
 
 # Reassociation lets LLVM vectorise the mat-vec reductions; NaN/Inf semantics are kept
@@ -471,6 +508,33 @@ def update_status(km, st, ws):
 
 
 @njit(**STAGE)
+def save_start(st, ws):
+    """Keep the state at the start of the step, restored if the step fails a guard: t, p and
+    status here; q and v are already in ws.xin (the predictor's input)."""
+    ws.t_start[0] = st.t[0]
+    for i in range(st.p.shape[0]):
+        ws.p_start[i] = st.p[i]
+    for i in range(st.status.shape[0]):
+        ws.status_start[i] = st.status[i]
+
+
+@njit(**STAGE)
+def restore_start(st, ws):
+    """Back to the state at the start of the step: the last one that passed every guard.
+    (Element by element: a slice assignment may allocate a temporary.)"""
+    q, v, xin = st.q, st.v, ws.xin
+    n = q.shape[0]
+    st.t[0] = ws.t_start[0]
+    for i in range(n):
+        q[i] = xin[i]
+        v[i] = xin[n + i]
+    for i in range(st.p.shape[0]):
+        st.p[i] = ws.p_start[i]
+    for i in range(st.status.shape[0]):
+        st.status[i] = ws.status_start[i]
+
+
+@njit(**STAGE)
 def rigid_rotation(km, st):
     """The linearised rigid rotation sum m (X - X_c) x u / sum m |X - X_c|^2 [rad]."""
     Xrel, mass_dof, q = km.Xrel, km.mass_dof, st.q
@@ -481,14 +545,45 @@ def rigid_rotation(km, st):
 
 
 @njit(**STAGE)
-def record(st, ws, rec, force):
+def guards(km, st, ws):
+    """The new state must be finite, its kinetic energy T within 4 (E(0) + W), the energy the
+    state had and the loads' work put in (see the module docstring), and the lattice's rigid
+    rotation within max_rot. Returns OK (and adds the step's work, records the rotation) or
+    the guard's FAIL_* code with ws.fail_val (and ws.fail_ref)."""
+    rot = rigid_rotation(km, st)
+    v, xin, mass_dof, B, a3 = st.v, ws.xin, km.mass_dof, km.load_dirs, ws.a3
+    n = v.shape[0]
+    ke = 0.0
+    for i in range(n):
+        ke += mass_dof[i] * v[i] * v[i]
+    ke *= 0.5
+    nl = B.shape[0]
+    work = 0.0  # h F(t + h/2) . (v_k + v_{k+1}) / 2
+    for l in range(nl):
+        bv = 0.0
+        for i in range(n):
+            bv += B[l, i] * (xin[n + i] + v[i])  # v_k + v_{k+1}
+        work += a3[nl + l] * bv
+    e_in = ws.energy_in[0] + 0.5 * km.h * work
+    if not (np.isfinite(rot) and np.isfinite(ke)):
+        return FAIL_NONFINITE
+    if ke > 4.0 * e_in:
+        ws.fail_val[0] = ke
+        ws.fail_ref[0] = e_in
+        return FAIL_BLOWUP
+    if abs(rot) > km.max_rot:
+        ws.fail_val[0] = rot
+        return FAIL_ROTATION
+    ws.rot[0] = rot
+    ws.energy_in[0] = e_in
+    return OK
+
+
+@njit(**STAGE)
+def record(st, ws, rec):
     """One row (t, q, v, p, status) of rec, at row ws.n_rec."""
     q, v, p, status = st.q, st.v, st.p, st.status
     r = ws.n_rec[0]
-    if r >= rec.shape[0]:
-        if not force:
-            return
-        r = rec.shape[0] - 1  # overwrite the last slot with the failing state
     n = q.shape[0]
     m = p.shape[0]
     rec[r, 0] = st.t[0]
@@ -503,35 +598,35 @@ def record(st, ws, rec, force):
 
 
 @njit(**STAGE)
+def stop(km, st, ws, rec, code):
+    """A step failed: back to the last good state, which ends the records. Returns code."""
+    restore_start(st, ws)
+    ws.fail_step[0] = ws.step[0]
+    if ws.step[0] % km.every != 0:  # the last good step is not recorded yet
+        record(st, ws, rec)
+    return code
+
+
+@njit(**STAGE)
 def run_steps(n_steps, km, st, ws, rec):
     """Advance the state by n_steps, recording into rec (n_rows, 1 + 2n + 3nc) from row
-    ws.n_rec. Returns OK or a FAIL_* code; on failure ws.fail_step is the failing step."""
+    ws.n_rec (rec has a row to spare for the last good step of a failed run). Returns OK, or
+    the FAIL_* code of the step ws.fail_step that failed (the state is then the last good one)."""
     for _ in range(n_steps):
+        save_start(st, ws)
         predict(km, st, ws)
         na = contacts(km, st, ws)
         code = solve(km, st, ws, na)
         if code != OK:
-            ws.fail_step[0] = ws.step[0]
-            return code
+            return stop(km, st, ws, rec, code)
         correct(km, st, ws, na)
         advance(km, st, ws)
+        code = guards(km, st, ws)
+        if code != OK:
+            return stop(km, st, ws, rec, code)
         update_status(km, st, ws)
-        # guards
-        rot = rigid_rotation(km, st)
-        ws.rot[0] = rot
-        if not np.isfinite(rot):
-            ws.fail_step[0] = ws.step[0]
-            return FAIL_NONFINITE
-        t_new = st.t[0] + km.h
-        if abs(rot) > km.max_rot:
-            ws.fail_step[0] = ws.step[0]
-            ws.fail_val[0] = rot
-            st.t[0] = t_new
-            ws.step[0] += 1
-            record(st, ws, rec, True)
-            return FAIL_ROTATION
-        st.t[0] = t_new
+        st.t[0] = st.t[0] + km.h
         ws.step[0] += 1
         if ws.step[0] % km.every == 0:
-            record(st, ws, rec, False)
+            record(st, ws, rec)
     return OK

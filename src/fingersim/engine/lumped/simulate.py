@@ -16,8 +16,9 @@ from fingersim.engine.lcp import lemke_workspace
 from fingersim.engine.lumped import kernel as K
 from fingersim.engine.lumped.integrators import StepOperators, step_operators
 from fingersim.engine.lumped.output import (
-    FAIL_LCP, FAIL_ROTATION, OK, OPEN, RUN_STATUS, LumpedOutput,
+    FAIL_BLOWUP, FAIL_LCP, FAIL_ROTATION, OK, OPEN, RUN_STATUS, LumpedOutput,
 )
+from fingersim.engine.lumped.stability import stability_limit
 from fingersim.errors import SimulationError
 from fingersim.model.lumped import LumpedModel
 
@@ -64,9 +65,11 @@ def workspace(model: LumpedModel, ops: StepOperators) -> K.Workspace:
         qloc=np.zeros(2 * nc), ploc=np.zeros(2 * nc), z=np.zeros(4 * nc), w=np.zeros(4 * nc),
         zbasic=np.zeros(4 * nc, dtype=np.uint8), Binv=np.zeros((4 * nc, 4 * nc)),
         Bred=np.zeros((4 * nc, 2 * nc)), tab=lemke_workspace(max(4 * nc, 1)),
+        t_start=np.zeros(1), p_start=np.zeros(2 * nc), status_start=np.zeros(nc, dtype=np.int8),
         nact_cached=i1(-1), basis_ok=i1(), step=i1(), n_rec=i1(), lemke_calls=i1(), episodes=i1(),
         partial_episodes=i1(), gross_prev=i1(), any_slip_prev=i1(), slip_path=np.zeros(nc),
-        max_pen=np.zeros(1), max_res=np.zeros(1), rot=np.zeros(1), fail_step=i1(), fail_val=np.zeros(1),
+        max_pen=np.zeros(1), max_res=np.zeros(1), rot=np.zeros(1), energy_in=np.zeros(1), fail_step=i1(),
+        fail_val=np.zeros(1), fail_ref=np.zeros(1),
     )
 
 
@@ -81,7 +84,7 @@ def kernel_model(model: LumpedModel, ops: StepOperators, solver: Solver, output:
         X0c=c(model.X0[model.contact_nodes]), plane_p=c(model.plane_point, dtype=float),
         plane_n=c(model.plane_normal, dtype=float), plane_t=c(model.plane_tangent, dtype=float),
         mu=c(model.mu, dtype=float), mass_dof=np.repeat(model.mass, 2), Xrel=c(Xrel),
-        lt_time=lt_time, lt_val=lt_val, lt_off=lt_off, lt_ext=lt_ext,
+        lt_time=lt_time, lt_val=lt_val, lt_off=lt_off, lt_ext=lt_ext, load_dirs=load_directions(model),
         h=float(ops.h), theta_q=float(ops.theta_q), e=float(model.restitution),
         tol=float(solver.tolerance), act_tol=float(model.activation_tolerance),
         max_rot=float(guards.max_rotation), inv_iref=float(inv_iref), every=int(output.every),
@@ -99,6 +102,31 @@ def _load_arrays(model: LumpedModel):
     lt_val = np.concatenate(vals) if vals else np.zeros(0)
     lt_ext = np.array([L.extrapolate for L in model.loads], dtype=np.bool_)
     return lt_time, lt_val, off, lt_ext
+
+
+def load_directions(model: LumpedModel) -> np.ndarray:
+    """(n_load, n_dof) [-] B^T: row l is b_l, F(t) = sum_l b_l a_l(t)."""
+    if not model.loads:
+        return np.zeros((0, model.n_dof))
+    return np.ascontiguousarray(np.stack([L.b for L in model.loads]), dtype=float)
+
+
+def energy(model: LumpedModel, q: np.ndarray, v: np.ndarray) -> float:
+    """E = 1/2 v^T M v + 1/2 q^T K q [J] of the state q (n_dof,) [m], v (n_dof,) [m/s]."""
+    return float(0.5 * np.sum(np.repeat(model.mass, 2) * v * v) + 0.5 * q @ model.K @ q)
+
+
+def energy_in_start(model: LumpedModel, q: np.ndarray, v: np.ndarray) -> float:
+    """E(0) + E_round [J], where the blow-up guard's energy balance starts (see
+    fingersim.engine.lumped.kernel). E_round = n_dof eps (|q|^T |K| |q| + v^T M v) / 2 is the
+    round-off of the energy's terms: a state in a zero-energy mode of the springs (a translated
+    or tilted lattice) has E(0) = 0 but K q of round-off size, whose velocities are not a
+    blow-up. 0 for a non-finite state (the non-finite guard reports it)."""
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+        return 0.0
+    m = np.repeat(model.mass, 2)
+    e_round = model.n_dof * np.finfo(float).eps * 0.5 * (np.abs(q) @ np.abs(model.K) @ np.abs(q) + np.sum(m * v * v))
+    return max(energy(model, q, v), 0.0) + float(e_round)
 
 
 def rotation_reference(model: LumpedModel):
@@ -127,13 +155,15 @@ def simulate(model: LumpedModel, integrator: Integrator, solver: Solver, output:
     every = output.every
     n_rec = n_steps // every + 1
     n, nc = model.n_dof, model.n_contact
-    # one row per record: (t, q, v, p, status), split into named arrays below
-    rec = np.empty((n_rec, 1 + 2 * n + 3 * nc))
+    # one row per record: (t, q, v, p, status), split into named arrays below; a row to spare
+    # for the last good step of a run that fails
+    rec = np.empty((n_rec + 1, 1 + 2 * n + 3 * nc))
     kst = K.KernelState(t=np.full(1, float(st.t)), q=st.q.astype(float), v=st.v.astype(float),
                         p=st.p.astype(float), status=st.cstatus.astype(np.int8))
     rec[0] = np.concatenate([kst.t, kst.q, kst.v, kst.p, kst.status])
     ws = workspace(model, ops)
     ws.n_rec[0] = 1
+    ws.energy_in[0] = energy_in_start(model, kst.q, kst.v)
     km = kernel_model(model, ops, solver, output, guards)
 
     chunk = max(1000, n_steps // 100)
@@ -153,7 +183,7 @@ def simulate(model: LumpedModel, integrator: Integrator, solver: Solver, output:
     message, t_fail = None, None
     if code != OK:
         t_fail = st.t + (int(ws.fail_step[0]) + 1) * dt
-        message = _diagnose(code, ws, t_fail, integrator, solver, guards)
+        message = _diagnose(code, ws, t_fail, model, integrator, solver, guards)
     out = LumpedOutput(
         t=rec[:r, 0].copy(), q=rec[:r, 1:1 + n].copy(), v=rec[:r, 1 + n:1 + 2 * n].copy(),
         p=rec[:r, 1 + 2 * n:1 + 2 * n + 2 * nc].copy(),
@@ -170,8 +200,8 @@ def simulate(model: LumpedModel, integrator: Integrator, solver: Solver, output:
     return out
 
 
-def _diagnose(code: int, ws: K.Workspace, t_fail: float, integrator: Integrator, solver: Solver,
-              guards: Guards) -> str:
+def _diagnose(code: int, ws: K.Workspace, t_fail: float, model: LumpedModel, integrator: Integrator,
+              solver: Solver, guards: Guards) -> str:
     val = float(ws.fail_val[0])
     if code == FAIL_ROTATION:
         return (f"the lattice overturned at t = {t_fail:.6g} s: its rigid rotation {val:.3g} rad "
@@ -189,4 +219,14 @@ def _diagnose(code: int, ws: K.Workspace, t_fail: float, integrator: Integrator,
         return (f"the contact LCP failed at t = {t_fail:.6g} s: complementarity residual {val:.3g} > "
                 f"solver.tolerance = {solver.tolerance:.3g} ({solver.lcp}); {hint}; "
                 "the state of the last good step is kept")
-    return f"non-finite state at t = {t_fail:.6g} s (dt = {integrator.dt} s may be above the stability limit)"
+    if code == FAIL_BLOWUP:
+        scheme, dt = integrator.scheme, integrator.dt
+        h_lim = stability_limit(model, scheme, integrator.theta)
+        why = (f"dt = {dt:g} s is above the stability limit {h_lim:.3g} s of {scheme}" if dt > h_lim else
+               f"a numerical instability of {scheme} (dt = {dt:g} s, estimated stability limit {h_lim:.3g} s)")
+        return (f"the state grows without bound at t = {t_fail:.6g} s: its kinetic energy {val:.3g} J is "
+                f"more than 4 times the {float(ws.fail_ref[0]):.3g} J it had and the loads put in; {why} "
+                "(guards.stability = \"error\" refuses such a dt before the run); the state of the last "
+                "good step is kept")
+    return (f"non-finite state at t = {t_fail:.6g} s (dt = {integrator.dt:g} s may be above the stability "
+            "limit); the state of the last good step is kept")
