@@ -24,7 +24,7 @@ from fingersim._version import __version__
 from fingersim.case import FECase, LumpedCase, case_hash, load_case as _load_case, resolve_case_path
 from fingersim.case import shipped_case_names
 from fingersim.engine import fe as fe_engine
-from fingersim.engine.lumped.simulate import Settings, simulate
+from fingersim.engine.lumped.simulate import simulate
 from fingersim.engine.lumped.stability import stability_limit
 from fingersim.errors import CaseError, SimulationError
 from fingersim.model.fe.build import build_fe_model, check_case as check_fe_case
@@ -128,22 +128,13 @@ def _run_lumped(case: LumpedCase, progress, check_stability: bool) -> LumpedResu
         return LumpedResult(case, model, traj, summary, chash, __version__, warnings)
 
     try:
-        traj = simulate(model, lumped_settings(case), progress=progress)
+        out = simulate(model, case.integrator, case.solver, case.output, case.guards, progress=progress)
     except SimulationError as err:
-        if err.partial is not None and len(err.partial.t) >= 2:
-            status = err.partial.status if isinstance(getattr(err.partial, "status", None), str) else "failed"
-            err.partial = result(err.partial, status, str(err))
-        else:
-            err.partial = None
+        # a run stopped or failed before its first step has nothing to write
+        err.partial = result(err.partial, err.partial.status, str(err)) if err.partial is not None \
+            and len(err.partial.t) >= 2 else None
         raise
-    return result(traj, "ok")
-
-
-def lumped_settings(case: LumpedCase) -> Settings:
-    i, s = case.integrator, case.solver
-    return Settings(scheme=i.scheme, dt=i.dt, duration=i.duration, theta=i.theta, lcp=s.lcp,
-                    tolerance=s.tolerance, max_iterations=s.max_iterations, every=case.output.every,
-                    max_rotation=case.guards.max_rotation)
+    return result(out, "ok")
 
 
 def fe_protocol(case: FECase) -> tuple[Protocol, bool]:

@@ -35,14 +35,14 @@ cache is cold, ~10 s), so the default suite runs it.
 """
 from __future__ import annotations
 
-import dataclasses
 import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from fingersim.api import lumped_settings, shipped_case
+from fingersim.api import shipped_case
+from fingersim.case.lumped import Integrator, Output
 from fingersim.engine.lumped.simulate import simulate
 from fingersim.model.lumped import build_lumped_model
 
@@ -90,9 +90,9 @@ def runs(request, siconos, tmp_path_factory):
     """(model, fingersim trajectory, peer output dict) for one shipped case over DURATION."""
     case = shipped_case(CASES[request.param])
     model = build_lumped_model(case)
-    settings = dataclasses.replace(lumped_settings(case), scheme="theta_moreau_jean", theta=0.5,
-                                   duration=DURATION, every=1)
-    traj = simulate(model, settings)
+    settings = Integrator(scheme="theta_moreau_jean", theta=0.5, dt=f"{float(case.integrator.dt)!r} s",
+                          duration=f"{float(DURATION)!r} s")
+    traj = simulate(model, settings, case.solver, Output(every=1), case.guards)
     tmp = tmp_path_factory.mktemp(f"siconos_{request.param}")
     fin, fout = tmp / "in.npz", tmp / "out.npz"
     np.savez(fin, M=model.M, K=model.K, C=model.C, q0=np.zeros(model.n_dof), v0=np.zeros(model.n_dof),
@@ -124,14 +124,14 @@ def test_peer_took_fingersim_activation_rule(runs):
 def test_contact_decisions_agree_at_every_step(runs):
     name, model, traj, peer = runs
     st_peer = _status(model, peer["pN"], peer["pT"], peer["v"])
-    diff = np.any(st_peer[1:] != traj.status[1:], axis=1)
+    diff = np.any(st_peer[1:] != traj.cstatus[1:], axis=1)
     k = _first(diff)
     assert k is None, (f"{name}: contact status differs first at step {k + 1} (t = {traj.t[k + 1]:.4f} s): "
-                       f"fingersim {traj.status[k + 1]}, Siconos {st_peer[k + 1]}")
+                       f"fingersim {traj.cstatus[k + 1]}, Siconos {st_peer[k + 1]}")
     # the runs are not trivial: contacts lift off, stick and slip
-    changes = np.count_nonzero(np.any(traj.status[2:] != traj.status[1:-1], axis=1))
+    changes = np.count_nonzero(np.any(traj.cstatus[2:] != traj.cstatus[1:-1], axis=1))
     assert changes >= 5
-    assert set(np.unique(traj.status[1:]).tolist()) == {0, 1, 2}
+    assert set(np.unique(traj.cstatus[1:]).tolist()) == {0, 1, 2}
 
 
 @pytest.mark.parametrize("what", ["q", "v", "p"])
@@ -163,8 +163,8 @@ def test_physically_determined_quantities(runs):
             # gross slip: the plane supplies mu sum(p_N)/h = mu F_N on average, the rest accelerates
             sel = t >= 0.2
             a = 2.0 * np.polyfit(t[sel], x_cm[sel], 2)[0]
-            assert a == pytest.approx((FT - model.mu * FN) / model.total_mass, rel=1e-4), who
+            assert a == pytest.approx((FT - model.mu[0] * FN) / model.total_mass, rel=1e-4), who
         else:
-            assert FT < model.mu * FN
+            assert FT < model.mu[0] * FN
             assert abs(v_cm[-1]) < 1e-3, who  # at rest (classify.velocity_tolerance)
             assert np.abs(v[-1]).max() < 5e-3, who

@@ -118,9 +118,9 @@ duration = "1 s"
     out = tmp_path / "out"
     r = fs("run", str(case), "--out", str(out))
     assert r.returncode == 1, r.stdout + r.stderr
-    assert "overturned" in r.stderr
+    assert "overturned" in r.stderr and r.stderr.startswith("stopped:")
     s = json.loads((out / "summary.json").read_text())
-    assert s["status"].startswith("failed")
+    assert s["status"] == "stopped" and s["regime"] is None and "overturned" in s["message"]
     with h5py.File(out / "history.h5") as f:
         assert np.isfinite(f["x"][:]).all()
         assert f["time"][-1] < 1.0

@@ -78,8 +78,9 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from fingersim.case import parse_case
+from fingersim.case.lumped import Guards, Integrator, Output, Solver
 from fingersim.engine.lumped.integrators import step_operators
-from fingersim.engine.lumped.simulate import LumpedState, Settings, simulate
+from fingersim.engine.lumped.simulate import LumpedState, simulate
 from fingersim.errors import SimulationError
 from fingersim.model.lumped import LumpedModel, build_lumped_model
 
@@ -181,9 +182,10 @@ def run(model: LumpedModel, sc: Scenario, state: LumpedState | None = None):
     """The trajectory, recorded every step. A run stopped by the overturn guard (the lattice's
     free linearised rotation, a model limit) is checked up to where it stopped; any other
     failure (LCP, non-finite) propagates: it would be an engine bug."""
-    s = Settings(scheme=sc.scheme, dt=sc.dt, duration=sc.duration, theta=sc.theta, lcp=sc.lcp, every=1)
+    integrator = Integrator(scheme=sc.scheme, theta=sc.theta, dt=f"{float(sc.dt)!r} s",
+                            duration=f"{float(sc.duration)!r} s")
     try:
-        return simulate(model, s, state=state)
+        return simulate(model, integrator, Solver(lcp=sc.lcp), Output(every=1), Guards(), state=state)
     except SimulationError as err:
         if "overturned" not in str(err):
             raise
@@ -353,6 +355,25 @@ def test_trapezoidal_energy_identity_and_contact_work_bound(sc):
 
 
 # ---------------------------------------------------------------------------------------------
+# the blow-up guard's energy balance holds with room to spare on sound runs
+# ---------------------------------------------------------------------------------------------
+@HYP
+@given(scenarios())
+@example(SEED_4P6N)
+@example(SEED_DROP)
+def test_kinetic_energy_stays_within_what_the_state_had_and_the_loads_put_in(sc):
+    """T_k <= E(0) + W_k, W the loads' work, is the work-energy theorem with the dissipation
+    dropped; the kernel stops a run at T > 4 (E(0) + W). A sound run stays within half of that
+    trip level (measured: T / (E(0) + W) <= 1 for theta-Moreau-Jean, <= 1.002 for the split)."""
+    model, traj = simulate_scenario(sc)
+    T = energy_terms(model, traj, sc.dt)
+    ke = 0.5 * np.einsum("ki,ij,kj->k", traj.v, model.M, traj.v)
+    e_in = T["E"][0] + np.concatenate([[0.0], np.cumsum(T["W_ext"])])
+    roundoff = IDENTITY_RTOL * T["scale"].max()  # E(0) of a tilted lattice is 0 up to round-off
+    assert np.all(ke <= 2.0 * e_in + roundoff), (float(np.max(ke / np.maximum(e_in, 1e-300))), sc)
+
+
+# ---------------------------------------------------------------------------------------------
 # free fall and landing with e = 0: energy never grows
 # ---------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("lcp", ["lemke", "pgs"])
@@ -407,7 +428,8 @@ def test_zero_restitution_does_not_make_every_step_dissipative():
     pair = build_lumped_model(parse_case(case))
     st_ = LumpedState.at_rest(pair)
     st_.v[:] = [-0.1, 0.0, 0.1, 0.0]
-    traj_a = simulate(pair, Settings(dt=1e-4, duration=0.02), state=st_)
+    integrator = Integrator(dt="0.1 ms", duration="0.02 s")
+    traj_a = simulate(pair, integrator, Solver(), Output(), Guards(), state=st_)
 
     sc = Scenario(F_T=0.0, F_N=0.0, gravity=G0, lift=3e-4, duration=0.1)
     lattice = build(sc, damping=(0.0, 0.0))
@@ -448,7 +470,8 @@ def test_lemke_warm_start_never_stops_a_run(rows, columns, mu, load, dt):
     case = parse_case({"model": {"lattice": {"rows": rows, "columns": columns}}, "contact": {"mu": mu},
                        "loads": [load]})
     model = build_lumped_model(case)
-    traj = simulate(model, Settings(dt=dt, duration=0.05, lcp="lemke"))
+    integrator = Integrator(dt=f"{float(dt)!r} s", duration="0.05 s")
+    traj = simulate(model, integrator, Solver(lcp="lemke"), Output(), Guards())
     assert traj.max_residual <= 1e-9
     assert traj.lemke_calls >= 1
 

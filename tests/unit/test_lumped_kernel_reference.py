@@ -8,16 +8,18 @@ import numpy as np
 import pytest
 
 from fingersim.case import parse_case
+from fingersim.case.lumped import Guards, Integrator, Output, Solver
 from fingersim.engine.lcp import fc2d_to_lcp, lcp_to_fc2d, lemke, lemke_workspace
-from fingersim.engine.lumped.simulate import Settings, simulate
+from fingersim.engine.lumped.simulate import simulate
 from fingersim.model.lumped import build_lumped_model
 
 
 def solve_contacts(W, q_loc, mu):
+    """Impulses (2 nc,) [N s] of the active contacts, mu (nc,) [-] their coefficients."""
     nc = len(q_loc) // 2
     M = np.zeros((4 * nc, 4 * nc))
     q = np.zeros(4 * nc)
-    fc2d_to_lcp(W, q_loc, np.full(nc, mu), M, q)
+    fc2d_to_lcp(W, q_loc, mu, M, q)
     z, w = np.zeros(4 * nc), np.zeros(4 * nc)
     zb = np.zeros(4 * nc, dtype=np.uint8)
     assert lemke(M, q, z, w, zb, lemke_workspace(4 * nc), 1000) == 0
@@ -47,7 +49,7 @@ def reference_mj(model, q, v, t, h, theta):
         W = Ha @ np.linalg.solve(What, Ha.T)
         uloc = Ha @ vfree
         uloc[0::2] += model.restitution * (Ha @ v)[0::2]
-        p[rows] = solve_contacts(W, uloc, model.mu)
+        p[rows] = solve_contacts(W, uloc, model.mu[act])
     v1 = vfree + np.linalg.solve(What, H.T @ p)
     q1 = q + h * (theta * v1 + (1 - theta) * v)
     return q1, v1
@@ -72,7 +74,7 @@ def reference_split(model, q, v, t, h):
         W = Ha @ (Ha.T / m[cd][:, None])
         uloc = Ha @ vfree
         uloc[0::2] += model.restitution * (Ha @ v[cd])[0::2]
-        p[rows] = solve_contacts(W, uloc, model.mu)
+        p[rows] = solve_contacts(W, uloc, model.mu[act])
     vc1 = vfree + (Hc.T @ p) / m[cd]
     qc1 = qm[cd] + 0.5 * h * vc1
     # RK4 on the others, contact nodes linear in time over the step
@@ -109,7 +111,8 @@ def test_kernel_matches_stage_by_stage_reference(scheme, loads):
                        "model": {"gravity": "9.81 m/s^2"}})
     model = build_lumped_model(case)
     h, n_steps = 1e-4, 400
-    traj = simulate(model, Settings(scheme=scheme, dt=h, duration=n_steps * h, theta=0.5))
+    integrator = Integrator(scheme=scheme, theta=0.5, dt=f"{float(h)!r} s", duration=f"{float(n_steps * h)!r} s")
+    traj = simulate(model, integrator, Solver(), Output(), Guards())
     q, v = np.zeros(model.n_dof), np.zeros(model.n_dof)
     scale = 0.0
     for k in range(n_steps):
@@ -121,4 +124,4 @@ def test_kernel_matches_stage_by_stage_reference(scheme, loads):
         # relative to the motion so far; round-off grows slowly over the steps
         assert abs(traj.q[k + 1] - q).max() <= 1e-11 * scale + 1e-18, k
     assert abs(traj.v[-1] - v).max() <= 1e-10 * abs(v).max()
-    assert (traj.status == 2).any()  # the comparison went through slipping steps
+    assert (traj.cstatus == 2).any()  # the comparison went through slipping steps

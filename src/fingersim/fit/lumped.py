@@ -52,6 +52,8 @@ Fit file (TOML)::
 from __future__ import annotations
 
 import copy
+import csv
+import io
 import logging
 import math
 import time as _time
@@ -63,16 +65,23 @@ from typing import Any, Callable, Literal, Sequence
 import numpy as np
 from pydantic import BaseModel, Field, ValidationError, field_validator
 from scipy.optimize import least_squares
+from scipy.stats import qmc
 
 from fingersim._version import __version__
+from fingersim.api import load_case
+from fingersim.case.io import parse_case, resolve_case_path
 from fingersim.case.fields import Text, Time
-from fingersim.case.lumped import NodeRef
+from fingersim.case.lumped import LumpedCase, NodeRef
 from fingersim.case.paths import FieldPath, resolve, set_value, to_document, value_at
 from fingersim.case.section import Section, validation_error
-from fingersim.case.toml import read_toml
+from fingersim.case.toml import dumps, read_toml
+from fingersim.engine.lumped.simulate import simulate
 from fingersim.errors import CaseError, SimulationError
 from fingersim.fit.data import MarkerData, file_sha256, read_markers
+from fingersim.fit.plots import plot_lumped_fit
 from fingersim.fit.stats import Intervals, intervals
+from fingersim.model.lumped import build_lumped_model
+from fingersim.results.io import write_json, write_text
 from fingersim.units import parse_quantity
 
 log = logging.getLogger(__name__)
@@ -270,8 +279,6 @@ class LumpedFit:
 
     def case_toml(self) -> str:
         """The fitted case file: the original file's keys (or the resolved case) with the fitted values."""
-        from fingersim.case.toml import dumps
-
         if self.source_doc is not None:
             doc = copy.deepcopy(self.source_doc)
             for p, v in zip(self.parameters, self.theta):
@@ -290,9 +297,6 @@ class LumpedFit:
     def write(self, out: str | Path, figures: bool = True) -> list[Path]:
         """Write ``<case>.toml`` (the fitted case), ``fit.json``, ``fit_paths.csv`` and
         (figures) ``fit_paths.png`` into ``out``."""
-        from fingersim.case.io import parse_case
-        from fingersim.results.io import write_json, write_text
-
         out = Path(out)
         text = self.case_toml()
         back = parse_case(tomllib.loads(text))  # the file must read back as the fitted case
@@ -308,8 +312,6 @@ class LumpedFit:
         write_text(out / "fit_paths.csv", self.paths_csv())
         paths.append(out / "fit_paths.csv")
         if figures:
-            from fingersim.fit.plots import plot_lumped_fit
-
             paths.append(plot_lumped_fit(self, out / "fit_paths.png", title=f"{self.case.name}: measured vs simulated"))
         return paths
 
@@ -344,9 +346,6 @@ class LumpedFit:
         }
 
     def paths_csv(self) -> str:
-        import csv
-        import io
-
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
         cols, data = ["time [s]"], [self.time]
@@ -365,29 +364,24 @@ class _Simulator:
     """theta -> the simulated coordinates at the kept data times (counts the runs)."""
 
     def __init__(self, case, params, node_idx, axes, times):
-        from fingersim.api import lumped_settings
-
         self.case, self.params = case, params
         self.node_idx = node_idx  # (n_cols,) node index per residual column
         self.axes = axes  # (n_cols,) 0/1
         self.times = times  # (n,) model times
-        s = lumped_settings(case)
-        n_steps = int(math.ceil(max(times[-1], 0.0) / s.dt - 1e-9))
-        s.duration = max(n_steps, 1) * s.dt
-        s.every = 1
-        self.settings = s
+        i = case.integrator
+        n_steps = int(math.ceil(max(times[-1], 0.0) / i.dt - 1e-9))
+        # run to the last kept sample, every step recorded (validated: plain numbers are SI here)
+        self.integrator = i.model_copy(update={"duration": max(n_steps, 1) * i.dt})
+        self.output = case.output.model_copy(update={"every": 1})
         self.n_sim = 0
         self.failures = 0  # trial runs that raised SimulationError
 
     def __call__(self, theta) -> np.ndarray:
         """(n, n_cols) [m] simulated coordinates at the data times."""
-        from fingersim.engine.lumped.simulate import simulate
-        from fingersim.model.lumped import build_lumped_model
-
         case = set_parameters(self.case, self.params, theta)
         model = build_lumped_model(case)
         self.n_sim += 1
-        traj = simulate(model, self.settings)
+        traj = simulate(model, self.integrator, case.solver, self.output, case.guards)
         X = model.X0[self.node_idx, self.axes][None, :] + traj.q[:, 2 * self.node_idx + self.axes]
         out = np.empty((len(self.times), len(self.node_idx)))
         for j in range(len(self.node_idx)):
@@ -489,10 +483,6 @@ def fit_lumped(case, data: str | Path | MarkerData, vary: Sequence[str], fit_fil
     of the case's values are screened and the ``starts`` best refined. Raises CaseError on bad
     input, SimulationError if the simulation fails at the case's values.
     """
-    from fingersim.api import load_case
-    from fingersim.case import LumpedCase, resolve_case_path
-    from fingersim.model.lumped import build_lumped_model
-
     t_start = _time.perf_counter()
     if not 1 <= int(starts) <= 100:
         raise CaseError("--starts", starts, "1 <= starts <= 100")
@@ -616,8 +606,6 @@ def fit_lumped(case, data: str | Path | MarkerData, vary: Sequence[str], fit_fil
 
 def _solve(problem: _Problem, starts, candidates, spread, seed, diff_step, max_nfev, progress):
     """Multi-start trf; then the intervals (see below). Returns (result, Intervals, rough names)."""
-    from scipy.stats import qmc
-
     p, lo, hi = problem.p, problem.lo, problem.hi
     try:
         r0 = problem(np.zeros(p))

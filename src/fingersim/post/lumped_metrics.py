@@ -18,14 +18,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from fingersim.engine.lumped.kernel import SLIP
-from fingersim.engine.lumped.simulate import Trajectory
+from fingersim.engine.lumped.output import SLIP, LumpedOutput
 from fingersim.model.lumped import LumpedModel, amplitude
 
 REGIMES = ("no_slip", "stick_slip_then_stop", "steady_sliding", "accelerating")
 
 
-def bone_track(model: LumpedModel, traj: Trajectory):
+def bone_track(model: LumpedModel, traj: LumpedOutput):
     """Bone displacement and velocity along the plane: (s [m], v [m/s]), each (n_rec,)."""
     b = model.bone
     t_vec = model.plane_tangent
@@ -34,7 +33,7 @@ def bone_track(model: LumpedModel, traj: Trajectory):
     return s, v
 
 
-def classify(model: LumpedModel, traj: Trajectory, *, window: float, velocity_tolerance: float,
+def classify(model: LumpedModel, traj: LumpedOutput, *, window: float, velocity_tolerance: float,
              acceleration_tolerance: float, slip_tolerance: float) -> dict:
     """The regime and the numbers it was read from (SI)."""
     s, v = bone_track(model, traj)
@@ -49,7 +48,7 @@ def classify(model: LumpedModel, traj: Trajectory, *, window: float, velocity_to
     # the distance slid on the plane, at the contact that slid most (lifted nodes travel in the
     # air, which is not slip); per-contact paths are reported too
     slip = float(traj.slip_path.max()) if traj.slip_path.size else 0.0
-    slipping_at_end = bool(np.any(traj.status[-1] == SLIP)) if traj.status.size else False
+    slipping_at_end = bool(np.any(traj.cstatus[-1] == SLIP)) if traj.cstatus.size else False
     settled = True
     if traj.episodes == 0 or slip < slip_tolerance:
         regime = "no_slip"
@@ -85,8 +84,9 @@ def load_ratio(model: LumpedModel, t: float) -> dict:
             f += (L.b * amplitude(L, t)).reshape(-1, 2).sum(0)
     FT = float(f @ model.plane_tangent)
     FN = float(-(f @ model.plane_normal))
-    r = FT / (model.mu * FN) if model.mu * FN > 0 else float("inf")
-    a_theory = (FT - model.mu * FN) / model.total_mass if r > 1 else 0.0
+    mu = float(model.mu.max(initial=0.0))  # one coefficient per contact; the case gives one for all
+    r = FT / (mu * FN) if mu * FN > 0 else float("inf")
+    a_theory = (FT - mu * FN) / model.total_mass if r > 1 else 0.0
     return {"F_T": FT, "F_N": FN, "r": r, "sliding_acceleration_theory": a_theory}
 
 
@@ -100,7 +100,7 @@ UNITS = {
 }
 
 
-def run_summary(case, model: LumpedModel, traj: Trajectory, *, status: str = "ok", message: str | None = None,
+def run_summary(case, model: LumpedModel, traj: LumpedOutput, *, status: str = "ok", message: str | None = None,
                 stability_limit: float = float("inf"), warnings: list[str] = (), case_hash: str = "",
                 version: str = "") -> dict:
     """The summary of a lumped run (SI, with a ``units`` table).
@@ -132,7 +132,7 @@ def run_summary(case, model: LumpedModel, traj: Trajectory, *, status: str = "ok
         "lcp_solver": s.lcp,
         "stability_limit": stability_limit if np.isfinite(stability_limit) else None,
         "unconditionally_stable": not np.isfinite(stability_limit),
-        "final_rotation": traj.extra.get("final_rotation", 0.0),
+        "final_rotation": traj.final_rotation,
         "wall_time": traj.wall_time,
         "us_per_step": 1e6 * traj.wall_time / max(traj.steps, 1),
         "warnings": list(warnings),

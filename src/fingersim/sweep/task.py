@@ -17,7 +17,7 @@ after all), the first one in place stays and the other is discarded, so each run
 written once.
 
 What counts as complete: a run that finished (``ok``), and a run that failed in a way that would
-fail again (a numerical failure, :class:`~fingersim.errors.SimulationError`, or a case the engine
+fail again (a numerical failure or a guard that stopped it, :class:`~fingersim.errors.SimulationError`, or a case the engine
 refuses, :class:`~fingersim.errors.CaseError`; the partial results are written as ``fingersim
 run`` writes them). Any other error (a full disk, a bug) is reported in the table but leaves no
 marker, so that rerunning the sweep tries the run again.
@@ -141,7 +141,7 @@ def execute(spec: RunSpec, root: str, figures: bool = False) -> dict:
     """Run one case and write its directory under ``root`` (the sweep's ``runs/``).
 
     Returns the run's record (also the marker's content when the run is complete): ``status``
-    ok / failed, ``error``, ``failure`` (none, numerical, input, internal), ``metrics`` (table
+    ok / failed, ``error``, ``failure`` (none, stopped: a guard ended the run, numerical, input, internal), ``metrics`` (table
     columns), ``engine_time`` [s] (the engine's run, from the validated case to the summary),
     ``write_time`` [s] (writing the directory: ``results_write_time``, the run's own files, and
     ``sweep_io_time``, case.toml, the marker and the rename), ``wall_time`` [s] (the whole
@@ -164,8 +164,10 @@ def execute(spec: RunSpec, root: str, figures: bool = False) -> dict:
         res = run(spec.case, check_stability=spec.check_stability)
         record.update(status="ok", failure="none", metrics=metric_columns(res.summary))
     except SimulationError as err:
-        res = err.partial if hasattr(err.partial, "write") else None
-        record.update(error=f"numerical failure: {err}", failure="numerical")
+        res = err.partial
+        stopped = res is not None and res.summary.get("status") == "stopped"
+        record.update(error=f"{'stopped' if stopped else 'numerical failure'}: {err}",
+                      failure="stopped" if stopped else "numerical")
     except CaseError as err:
         record.update(error=f"bad input: {err}", failure="input")
     except Exception as err:  # noqa: BLE001 - a failing run is a row of the table, not a crash

@@ -84,13 +84,14 @@ def test_a_failing_run_is_recorded_and_the_sweep_goes_on(sweep_file, tmp_path):
     res = run_sweep(plan, out, workers=0)
     t = read_table(out)
     assert list(t["status"]) == ["ok", "failed", "ok"]
-    assert "numerical failure: the lattice overturned" in t["error"][1]
+    assert "stopped: the lattice overturned" in t["error"][1]
     assert pd.isna(t["final_velocity [m/s]"][1]) and not pd.isna(t["final_velocity [m/s]"][2])
     assert res.failures == [(1, t["error"][1])]
     # the failure is complete (it would fail again): its directory holds the partial run
     d = out / t["run_dir"][1]
-    assert json.loads((d / MARKER).read_text())["failure"] == "numerical"
-    assert json.loads((d / "summary.json").read_text())["status"].startswith("failed")
+    assert json.loads((d / MARKER).read_text())["failure"] == "stopped"
+    summary = json.loads((d / "summary.json").read_text())
+    assert summary["status"] == "stopped" and summary["regime"] is None and "overturned" in summary["message"]
     again = run_sweep(plan, out, workers=0)
     assert (again.ran, again.reused) == (0, 3)
     retried = run_sweep(plan, out, workers=0, retry_failed=True)

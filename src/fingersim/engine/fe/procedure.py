@@ -108,7 +108,7 @@ def run_procedure(solver: Solver, frame_times, *, on_increment: Callable[[Increm
                 if dt_try <= s.min_increment * 1.0001:
                     msg = (f"Newton failed at t = {t_new:.6g} s with the minimum increment "
                            f"{dt_try:.3g} s: {why}; the last converged state (t = {state.t:.6g} s) is kept")
-                    log.error(msg)
+                    log.info(msg)  # the SimulationError carries it: the caller reports it, once
                     raise SimulationError(msg, time=t_new) from None
                 dt = max(s.min_increment, 0.25 * dt_try)
                 log.info("cutback at t = %.6g s: %s; dt -> %.3g s", t_new, why, dt)

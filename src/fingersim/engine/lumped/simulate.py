@@ -6,14 +6,19 @@ from __future__ import annotations
 
 import logging
 import time as _time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
+from fingersim.case.lumped import Guards, Integrator, Output, Solver
 from fingersim.engine.lcp import lemke_workspace
 from fingersim.engine.lumped import kernel as K
 from fingersim.engine.lumped.integrators import StepOperators, step_operators
+from fingersim.engine.lumped.output import (
+    FAIL_BLOWUP, FAIL_LCP, FAIL_ROTATION, OK, OPEN, RUN_STATUS, LumpedOutput,
+)
+from fingersim.engine.lumped.stability import stability_limit
 from fingersim.errors import SimulationError
 from fingersim.model.lumped import LumpedModel
 
@@ -30,83 +35,61 @@ class LumpedState:
     q: np.ndarray  # (n_dof,) [m] displacement from the reference X0
     v: np.ndarray  # (n_dof,) [m/s]
     p: np.ndarray  # (2 n_contact,) [N s] last step's impulses, (normal, tangential) per contact
-    status: np.ndarray  # (n_contact,) int8: 0 open, 1 stick, 2 slip
+    cstatus: np.ndarray  # (n_contact,) int8 CSTATUS: OPEN, STICK, SLIP
 
     @classmethod
     def at_rest(cls, model: LumpedModel) -> "LumpedState":
         return cls(0.0, np.zeros(model.n_dof), np.zeros(model.n_dof), np.zeros(2 * model.n_contact),
-                   np.zeros(model.n_contact, dtype=np.int8))
+                   np.full(model.n_contact, OPEN, dtype=np.int8))
 
 
-@dataclass
-class Settings:
-    """Numerical settings of one run, in SI (from the case's integrator/solver/guards)."""
-
-    scheme: str = "theta_moreau_jean"
-    dt: float = 1e-4  # [s]
-    duration: float = 1.0  # [s]
-    theta: float = 0.5
-    lcp: str = "lemke"
-    tolerance: float = 1e-9
-    max_iterations: int = 10000
-    every: int = 1
-    max_rotation: float = 0.2  # [rad]
+def _int_slot(value: int = 0) -> np.ndarray:
+    """A mutable integer scalar of the kernel: (1,) int64."""
+    return np.full(1, value, dtype=np.int64)
 
 
-@dataclass
-class Trajectory:
-    """What a run produced: records every `every` steps plus exact per-step accumulators."""
+def workspace(model: LumpedModel, ops: StepOperators) -> K.Workspace:
+    """The kernel's scratch arrays and zeroed accumulators for one run (no allocation in the loop)."""
+    nc = model.n_contact
+    n = model.n_dof
+    nl = len(model.loads)
+    npred = len(ops.pred)
+    nf = len(ops.free)
+    i1 = _int_slot
+    return K.Workspace(
+        xin=np.zeros(2 * n + 3 * nl), a3=np.zeros(3 * nl), vfree=np.zeros(npred), v2=np.zeros(npred),
+        q2=np.zeros(n), zin=np.zeros(2 * nf + 3 * npred + 3 * nl), xfn=np.zeros(2 * nf),
+        act=np.zeros(max(nc, 1), dtype=np.int64), act_cached=np.full(max(nc, 1), -1, dtype=np.int64),
+        mu_act=np.zeros(max(nc, 1)),
+        Wact=np.zeros((2 * nc, 2 * nc)), Mlcp=np.zeros((4 * nc, 4 * nc)), qlcp=np.zeros(4 * nc),
+        qloc=np.zeros(2 * nc), ploc=np.zeros(2 * nc), z=np.zeros(4 * nc), w=np.zeros(4 * nc),
+        zbasic=np.zeros(4 * nc, dtype=np.uint8), Binv=np.zeros((4 * nc, 4 * nc)),
+        Bred=np.zeros((4 * nc, 2 * nc)), tab=lemke_workspace(max(4 * nc, 1)),
+        t_start=np.zeros(1), p_start=np.zeros(2 * nc), status_start=np.zeros(nc, dtype=np.int8),
+        nact_cached=i1(-1), basis_ok=i1(), step=i1(), n_rec=i1(), lemke_calls=i1(), episodes=i1(),
+        partial_episodes=i1(), gross_prev=i1(), any_slip_prev=i1(), slip_path=np.zeros(nc),
+        max_pen=np.zeros(1), max_res=np.zeros(1), rot=np.zeros(1), energy_in=np.zeros(1), fail_step=i1(),
+        fail_val=np.zeros(1), fail_ref=np.zeros(1),
+    )
 
-    t: np.ndarray  # (n_rec,) [s]
-    q: np.ndarray  # (n_rec, n_dof) [m]
-    v: np.ndarray  # (n_rec, n_dof) [m/s]
-    p: np.ndarray  # (n_rec, 2 nc) [N s] impulse of the step ending at t
-    status: np.ndarray  # (n_rec, nc) int8
-    dt: float  # [s]
-    steps: int
-    slip_path: np.ndarray  # (nc,) [m] accumulated |u_T| h while slipping
-    episodes: int  # gross-slip episodes: maximal runs of steps in which every loaded contact slips
-    partial_episodes: int  # maximal runs of steps in which some contact slips
-    max_penetration: float  # [m]
-    max_residual: float  # [-]
-    lemke_calls: int
-    wall_time: float  # [s]
-    failure: str | None = None
-    extra: dict = field(default_factory=dict)
 
-
-class Workspace:
-    """Preallocated arrays for the kernel (no allocation in the loop)."""
-
-    def __init__(self, model: LumpedModel, ops: StepOperators):
-        nc = model.n_contact
-        n = model.n_dof
-        nl = len(model.loads)
-        self.ws_i = np.zeros(10, dtype=np.int64)
-        self.ws_f = np.zeros(5)
-        self.q2 = np.zeros(n)
-        self.v2 = np.zeros(len(ops.pred))
-        self.vfree = np.zeros(len(ops.pred))
-        self.a3 = np.zeros(3 * nl)
-        self.act = np.zeros(max(nc, 1), dtype=np.int64)
-        self.act_cached = np.full(max(nc, 1), -1, dtype=np.int64)
-        self.Wact = np.zeros((2 * nc, 2 * nc))
-        self.Mlcp = np.zeros((4 * nc, 4 * nc))
-        self.qlcp = np.zeros(4 * nc)
-        self.qloc = np.zeros(2 * nc)
-        self.ploc = np.zeros(2 * nc)
-        self.z = np.zeros(4 * nc)
-        self.w = np.zeros(4 * nc)
-        self.zbasic = np.zeros(4 * nc, dtype=np.uint8)
-        self.Binv = np.zeros((4 * nc, 4 * nc))
-        self.Bred = np.zeros((4 * nc, 2 * nc))
-        self.tab = lemke_workspace(max(4 * nc, 1))
-        nf = len(ops.free)
-        self.xin = np.zeros(2 * n + 3 * nl)
-        self.zin = np.zeros(2 * nf + 3 * len(ops.pred) + 3 * nl)
-        self.xfn = np.zeros(2 * nf)
-        self.slip_path = np.zeros(nc)
-        self.ws_i[K.W_NACT_CACHED] = -1
+def kernel_model(model: LumpedModel, ops: StepOperators, solver: Solver, output: Output,
+                 guards: Guards) -> K.KernelModel:
+    """The kernel's read-only view of one run: operators, model arrays, step constants."""
+    lt_time, lt_val, lt_off, lt_ext = _load_arrays(model)
+    Xrel, inv_iref = rotation_reference(model)
+    c = np.ascontiguousarray
+    return K.KernelModel(
+        pred=ops.pred, P=ops.P, G=ops.G, W=ops.W, cpos=ops.cpos, free=ops.free, R=ops.R,
+        X0c=c(model.X0[model.contact_nodes]), plane_p=c(model.plane_point, dtype=float),
+        plane_n=c(model.plane_normal, dtype=float), plane_t=c(model.plane_tangent, dtype=float),
+        mu=c(model.mu, dtype=float), mass_dof=np.repeat(model.mass, 2), Xrel=c(Xrel),
+        lt_time=lt_time, lt_val=lt_val, lt_off=lt_off, lt_ext=lt_ext, load_dirs=load_directions(model),
+        h=float(ops.h), theta_q=float(ops.theta_q), e=float(model.restitution),
+        tol=float(solver.tolerance), act_tol=float(model.activation_tolerance),
+        max_rot=float(guards.max_rotation), inv_iref=float(inv_iref), every=int(output.every),
+        solver=K.LEMKE if solver.lcp == "lemke" else K.PGS, max_iter=int(solver.max_iterations),
+    )
 
 
 def _load_arrays(model: LumpedModel):
@@ -121,6 +104,31 @@ def _load_arrays(model: LumpedModel):
     return lt_time, lt_val, off, lt_ext
 
 
+def load_directions(model: LumpedModel) -> np.ndarray:
+    """(n_load, n_dof) [-] B^T: row l is b_l, F(t) = sum_l b_l a_l(t)."""
+    if not model.loads:
+        return np.zeros((0, model.n_dof))
+    return np.ascontiguousarray(np.stack([L.b for L in model.loads]), dtype=float)
+
+
+def energy(model: LumpedModel, q: np.ndarray, v: np.ndarray) -> float:
+    """E = 1/2 v^T M v + 1/2 q^T K q [J] of the state q (n_dof,) [m], v (n_dof,) [m/s]."""
+    return float(0.5 * np.sum(np.repeat(model.mass, 2) * v * v) + 0.5 * q @ model.K @ q)
+
+
+def energy_in_start(model: LumpedModel, q: np.ndarray, v: np.ndarray) -> float:
+    """E(0) + E_round [J], where the blow-up guard's energy balance starts (see
+    fingersim.engine.lumped.kernel). E_round = n_dof eps (|q|^T |K| |q| + v^T M v) / 2 is the
+    round-off of the energy's terms: a state in a zero-energy mode of the springs (a translated
+    or tilted lattice) has E(0) = 0 but K q of round-off size, whose velocities are not a
+    blow-up. 0 for a non-finite state (the non-finite guard reports it)."""
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+        return 0.0
+    m = np.repeat(model.mass, 2)
+    e_round = model.n_dof * np.finfo(float).eps * 0.5 * (np.abs(q) @ np.abs(model.K) @ np.abs(q) + np.sum(m * v * v))
+    return max(energy(model, q, v), 0.0) + float(e_round)
+
+
 def rotation_reference(model: LumpedModel):
     """Xrel (n_node, 2) [m] about the mass centre and 1/I [1/(kg m^2)] for the rotation guard."""
     xc = (model.mass[:, None] * model.X0).sum(0) / model.total_mass
@@ -129,99 +137,96 @@ def rotation_reference(model: LumpedModel):
     return Xrel, (1.0 / I if I > 0 else 0.0)
 
 
-def simulate(model: LumpedModel, settings: Settings, state: LumpedState | None = None,
-             progress: ProgressFn | None = None, chunk: int | None = None) -> Trajectory:
-    """Integrate ``model`` over ``settings.duration``. Raises SimulationError (with the
-    trajectory up to the last good step in ``.partial``) on a numerical failure."""
-    ops = step_operators(model, settings.scheme, settings.dt, settings.theta)
+def simulate(model: LumpedModel, integrator: Integrator, solver: Solver, output: Output, guards: Guards,
+             *, state: LumpedState | None = None, progress: ProgressFn | None = None) -> LumpedOutput:
+    """Integrate ``model`` over ``integrator.duration`` with the case's validated sections
+    (:mod:`fingersim.case.lumped`), from ``state`` (default: at rest at t = 0).
+
+    Raises SimulationError(message, time=..., partial=<LumpedOutput>) when a guard stops the run
+    (``partial.status == "stopped"``: the lattice overturned) or on a numerical failure
+    (``"failed"``: the LCP, a non-finite or unbounded state); ``partial`` holds the run up to
+    the last step that passed every guard."""
+    dt = integrator.dt
+    ops = step_operators(model, integrator.scheme, dt, integrator.theta)
     st = state if state is not None else LumpedState.at_rest(model)
-    n_steps = int(round(settings.duration / settings.dt))
+    n_steps = int(round(integrator.duration / dt))
     if n_steps < 1:
-        raise SimulationError(f"duration {settings.duration} s is shorter than one step dt = {settings.dt} s")
-    every = settings.every
+        raise SimulationError(f"duration {integrator.duration} s is shorter than one step dt = {dt} s")
+    every = output.every
     n_rec = n_steps // every + 1
     n, nc = model.n_dof, model.n_contact
-    # one row per record: (t, q, v, p, status), split into named arrays below
-    rec = np.empty((n_rec, 1 + 2 * n + 3 * nc))
-    q, v, p, status = st.q.copy(), st.v.copy(), st.p.copy(), st.status.copy()
-    rec[0] = np.concatenate([[st.t], q, v, p, status])
+    # one row per record: (t, q, v, p, status), split into named arrays below; a row to spare
+    # for the last good step of a run that fails
+    rec = np.empty((n_rec + 1, 1 + 2 * n + 3 * nc))
+    kst = K.KernelState(t=np.full(1, float(st.t)), q=st.q.astype(float), v=st.v.astype(float),
+                        p=st.p.astype(float), status=st.cstatus.astype(np.int8))
+    rec[0] = np.concatenate([kst.t, kst.q, kst.v, kst.p, kst.status])
+    ws = workspace(model, ops)
+    ws.n_rec[0] = 1
+    ws.energy_in[0] = energy_in_start(model, kst.q, kst.v)
+    km = kernel_model(model, ops, solver, output, guards)
 
-    ws = Workspace(model, ops)
-    ws.ws_f[K.A_T] = st.t
-    ws.ws_i[K.W_REC] = 1
-    Xrel, inv_iref = rotation_reference(model)
-    fparams = np.zeros(7)
-    fparams[K.F_H] = settings.dt
-    fparams[K.F_THETA_Q] = ops.theta_q
-    fparams[K.F_E] = model.restitution
-    fparams[K.F_TOL] = settings.tolerance
-    fparams[K.F_ACT] = model.activation_tolerance
-    fparams[K.F_MAXROT] = settings.max_rotation
-    fparams[K.F_IREF] = inv_iref
-    iparams = np.array([every, 0 if settings.lcp == "lemke" else 1, settings.max_iterations], dtype=np.int64)
-    lt_time, lt_val, lt_off, lt_ext = _load_arrays(model)
-    X0c = model.X0[model.contact_nodes].copy()
-    mu = np.full(max(nc, 1), model.mu)
-    mass_dof = np.repeat(model.mass, 2)
-
-    P, R = ops.P, ops.R
-    chunk = chunk or max(1000, n_steps // 100)
+    chunk = max(1000, n_steps // 100)
     done = 0
-    code = K.OK
+    code = OK
     t0 = _time.perf_counter()
     while done < n_steps:
         m = min(chunk, n_steps - done)
-        code = K.run_steps(
-            m, fparams, iparams,
-            ops.pred, P, ops.G, ops.W, ops.cpos, ops.free, R,
-            X0c, model.plane_point, model.plane_normal, model.plane_tangent, mu, mass_dof, Xrel,
-            lt_time, lt_val, lt_off, lt_ext,
-            q, v, p, status,
-            ws.ws_i, ws.ws_f, ws.q2, ws.v2, ws.vfree, ws.a3, ws.act, ws.act_cached, ws.Wact,
-            ws.Mlcp, ws.qlcp, ws.qloc, ws.ploc, ws.z, ws.w, ws.zbasic, ws.Binv, ws.Bred, ws.tab, ws.xin,
-            ws.zin, ws.xfn, ws.slip_path,
-            rec)
-        done = int(ws.ws_i[K.W_STEP])
+        code = K.run_steps(m, km, kst, ws, rec)
+        done = int(ws.step[0])
         if progress is not None:
             progress(done, n_steps)
-        if code != K.OK:
+        if code != OK:
             break
     wall = _time.perf_counter() - t0
-    r = int(ws.ws_i[K.W_REC])
-    traj = Trajectory(
+    r = int(ws.n_rec[0])
+    message, t_fail = None, None
+    if code != OK:
+        t_fail = st.t + (int(ws.fail_step[0]) + 1) * dt
+        message = _diagnose(code, ws, t_fail, model, integrator, solver, guards)
+    out = LumpedOutput(
         t=rec[:r, 0].copy(), q=rec[:r, 1:1 + n].copy(), v=rec[:r, 1 + n:1 + 2 * n].copy(),
         p=rec[:r, 1 + 2 * n:1 + 2 * n + 2 * nc].copy(),
-        status=rec[:r, 1 + 2 * n + 2 * nc:].astype(np.int8), dt=settings.dt,
-        steps=done, slip_path=ws.slip_path.copy(), episodes=int(ws.ws_i[K.W_EPISODES]),
-        partial_episodes=int(ws.ws_i[K.W_PARTIAL]),
-        max_penetration=max(0.0, float(ws.ws_f[K.A_MAXPEN])), max_residual=float(ws.ws_f[K.A_MAXRES]),
-        lemke_calls=int(ws.ws_i[K.W_LEMKE]), wall_time=wall,
-        extra={"final_rotation": float(ws.ws_f[K.A_ROT])},
+        cstatus=rec[:r, 1 + 2 * n + 2 * nc:].astype(np.int8), dt=dt,
+        steps=done, slip_path=ws.slip_path.copy(), episodes=int(ws.episodes[0]),
+        partial_episodes=int(ws.partial_episodes[0]),
+        max_penetration=max(0.0, float(ws.max_pen[0])), max_residual=float(ws.max_res[0]),
+        lemke_calls=int(ws.lemke_calls[0]), final_rotation=float(ws.rot[0]),
+        status=RUN_STATUS[code], message=message, wall_time=wall,
     )
-    if code != K.OK:
-        t_fail = st.t + (int(ws.ws_i[K.W_FAILSTEP]) + 1) * settings.dt
-        traj.failure = _diagnose(code, ws, t_fail, model, settings)
-        log.error(traj.failure)
-        raise SimulationError(traj.failure, time=t_fail, partial=traj)
-    return traj
+    if code != OK:
+        log.info(message)  # the SimulationError carries it: the caller reports it, once
+        raise SimulationError(message, time=t_fail, partial=out)
+    return out
 
 
-def _diagnose(code: int, ws: Workspace, t_fail: float, model: LumpedModel, settings: Settings) -> str:
-    val = float(ws.ws_f[K.A_FAILVAL])
-    if code == K.FAIL_ROTATION:
+def _diagnose(code: int, ws: K.Workspace, t_fail: float, model: LumpedModel, integrator: Integrator,
+              solver: Solver, guards: Guards) -> str:
+    val = float(ws.fail_val[0])
+    if code == FAIL_ROTATION:
         return (f"the lattice overturned at t = {t_fail:.6g} s: its rigid rotation {val:.3g} rad "
-                f"exceeds guards.max_rotation = {settings.max_rotation:.3g} rad. The linearised "
+                f"exceeds guards.max_rotation = {guards.max_rotation:.3g} rad. The linearised "
                 "springs have a zero-energy rotation mode, so past this point the results are "
-                "meaningless (for the shipped 3 x 5 lattice this happens when F_T > 2 F_N while stuck, "
+                "meaningless (for the default 3 x 5 lattice this happens when F_T > 2 F_N while stuck, "
                 "or mu > 2 while sliding)")
-    if code == K.FAIL_LCP:
+    if code == FAIL_LCP:
         if val < 0:
             what = {1: "ray termination (no solution found)", 2: "pivot limit"}.get(int(-val), "failure")
             return (f"the contact LCP failed at t = {t_fail:.6g} s: Lemke {what}; "
                     "the state of the last good step is kept")
-        hint = ("try solver.lcp = \"lemke\" or more solver.max_iterations" if settings.lcp == "pgs"
+        hint = ("try solver.lcp = \"lemke\" or more solver.max_iterations" if solver.lcp == "pgs"
                 else "the problem may be ill-posed (coincident contacts?) or solver.tolerance too tight")
         return (f"the contact LCP failed at t = {t_fail:.6g} s: complementarity residual {val:.3g} > "
-                f"solver.tolerance = {settings.tolerance:.3g} ({settings.lcp}); {hint}; "
+                f"solver.tolerance = {solver.tolerance:.3g} ({solver.lcp}); {hint}; "
                 "the state of the last good step is kept")
-    return f"non-finite state at t = {t_fail:.6g} s (dt = {settings.dt} s may be above the stability limit)"
+    if code == FAIL_BLOWUP:
+        scheme, dt = integrator.scheme, integrator.dt
+        h_lim = stability_limit(model, scheme, integrator.theta)
+        why = (f"dt = {dt:g} s is above the stability limit {h_lim:.3g} s of {scheme}" if dt > h_lim else
+               f"a numerical instability of {scheme} (dt = {dt:g} s, estimated stability limit {h_lim:.3g} s)")
+        return (f"the state grows without bound at t = {t_fail:.6g} s: its kinetic energy {val:.3g} J is "
+                f"more than 4 times the {float(ws.fail_ref[0]):.3g} J it had and the loads put in; {why} "
+                "(guards.stability = \"error\" refuses such a dt before the run); the state of the last "
+                "good step is kept")
+    return (f"non-finite state at t = {t_fail:.6g} s (dt = {integrator.dt:g} s may be above the stability "
+            "limit); the state of the last good step is kept")
