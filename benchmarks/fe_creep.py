@@ -1,4 +1,4 @@
-r"""Wall time of the FE fingertip's creep-recovery step (seed 001) at about 3k, 13k and 50k DOF.
+r"""Wall time of the FE fingertip's creep-recovery step (the artificial-skin paper's protocol) at about 3k, 13k and 50k DOF.
 
 Run with the project's interpreter::
 
@@ -6,7 +6,7 @@ Run with the project's interpreter::
         [--materials poly74_45_polyurethane gls40_silicone] [--backend auto|splu|pardiso] [--repeat N]
         [--peer-repeat N | --no-peer]
 
-The seed protocol: plate force 0 -> 10 N over 0-1 s, hold to 6 s, release over 6-7 s, free
+The protocol of Cabibihan, Abu Basha & Sadasivuni 2016 (ICSR): plate force 0 -> 10 N over 0-1 s, hold to 6 s, release over 6-7 s, free
 recovery to 17 s (the case defaults), out-of-plane thickness 10 mm, on the 3 mm uniform-skin
 fingertip; the mesh of each size is ``geometry_for_dof(n, skin_thickness="3 mm", n_through=4)``
 (its ``refinement`` and ``n_through`` go into the case). Each run goes through
@@ -68,7 +68,7 @@ def one_run(dof: int, material: str, backend: str) -> dict:
            "out_of_plane_thickness": "10 mm"}
     case = parse_case({"engine": "fe", "geometry": geo, "material": {"name": material}})
     model = build_fe_model(case)
-    frames = [0.0] + list(case.output.frames)
+    frames = [0.0] + case.frame_times()
     t0 = time.perf_counter()
     out = run_fe(model, case.procedure, frames, backend=backend)
     outer = time.perf_counter() - t0

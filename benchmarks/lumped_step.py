@@ -1,4 +1,4 @@
-r"""Microseconds per step of the lumped finger on the seed model, and the Siconos peer's figure.
+r"""Microseconds per step of the lumped finger on the published model, and the Siconos peer's figure.
 
 Run with the project's interpreter::
 
@@ -8,7 +8,7 @@ The model is the shipped case ``slide_340gf``: the 3 x 5 lattice, 30 DOF, 5 cont
 dt = 1e-4 s, F_T = 6.9 N and F_N = 340 gf on the bone (the finger slides and accelerates, so the
 contacts keep changing status at the start and the rear ones lift off: not a trivial
 all-stuck run). Both one-step integrators are timed: ``theta_moreau_jean`` (theta = 1/2) and
-``moreau_rk4`` (the seed's split, the scheme the case ships with).
+``moreau_rk4`` (the published split, the scheme the case ships with).
 
 Figures
 -------

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-r"""FEniCSx (dolfinx 0.5) peer of fingersim's FE creep problem (seed 001 fingertip).
+r"""FEniCSx (dolfinx 0.5) peer of fingersim's FE creep problem (the artificial-skin fingertip).
 
 Standalone script for the *system* interpreter (Debian python3-dolfinx 0.5.2 with petsc4py,
 ufl, basix, mpi4py; fingersim itself never imports dolfinx)::

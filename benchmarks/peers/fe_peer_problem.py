@@ -4,7 +4,7 @@ Run with the project's interpreter (the peer runs under /usr/bin/python3, see
 ``benchmarks/peers/dolfinx_creep.py``)::
 
     .venv/bin/python benchmarks/peers/fe_peer_problem.py [--dof 13000] [--repeat 3]
-        [--penalty-factor 1e4] [--plate-u2 -0.3166e-3] [--protocol seed|short] [--elastic]
+        [--penalty-factor 1e4] [--plate-u2 -0.3166e-3] [--protocol paper|short] [--elastic]
 
 The shared problem
 ------------------
@@ -19,8 +19,8 @@ The shared problem
 * Plate: displacement-controlled, U2 = 0 -> ``plate_u2`` over 0-1 s, hold to 6 s, back to 0
   over 6-7 s, rest to 17 s (``--protocol short``: 0-0.5-1.5-2-3 s, for the test).
   ``DEFAULT_PLATE_U2`` = -0.3166 mm is fingersim's plate U2 at t = 1 s of the force-controlled
-  seed case (10 N) on this mesh at 13k DOF (9.99999 N; 2.5k DOF: -0.31652 mm), so the peak
-  force is the seed's 10 N.
+  published case (10 N) on this mesh at 13k DOF (9.99999 N; 2.5k DOF: -0.31652 mm), so the peak
+  force is the published 10 N.
 * Increments: fingersim runs first (adaptive, CETOL); the peer steps exactly its accepted
   increment times (``FEHistory.t``).
 
@@ -63,10 +63,10 @@ from fingersim.model.fe.geometry import element_areas, geometry_for_dof
 
 SYSTEM_PYTHON = "/usr/bin/python3"
 PEER = Path(__file__).resolve().parent / "dolfinx_creep.py"
-DEFAULT_PLATE_U2 = -0.3166e-3  # [m] fingersim's U2 at t = 1 s under the seed's 10 N (13k DOF, CPE6)
+DEFAULT_PLATE_U2 = -0.3166e-3  # [m] fingersim's U2 at t = 1 s under the published 10 N (13k DOF, CPE6)
 DEFAULT_PENALTY_FACTOR = 1e4  # [-] k = factor * E0 * t; see the test for the penetration it gives
 PROTOCOLS = {
-    "seed": (["0 s", "1 s", "6 s", "7 s", "17 s"], [0.0, 1.0, 1.0, 0.0, 0.0], ["1 s", "6 s", "7 s", "8 s", "17 s"]),
+    "paper": (["0 s", "1 s", "6 s", "7 s", "17 s"], [0.0, 1.0, 1.0, 0.0, 0.0], ["1 s", "6 s", "7 s", "8 s", "17 s"]),
     "short": (["0 s", "0.5 s", "1.5 s", "2 s", "3 s"], [0.0, 1.0, 1.0, 0.0, 0.0], ["0.5 s", "1.5 s", "2 s", "3 s"]),
 }
 MATERIAL = "poly74_45_polyurethane"
@@ -76,7 +76,7 @@ MATERIAL = "poly74_45_polyurethane"
 # the problem, from fingersim
 # ---------------------------------------------------------------------------------------------
 
-def build_case(target_dof: int = 13000, plate_u2: float = DEFAULT_PLATE_U2, protocol: str = "seed",
+def build_case(target_dof: int = 13000, plate_u2: float = DEFAULT_PLATE_U2, protocol: str = "paper",
                material: str = MATERIAL, control: str = "displacement"):
     """The FE case (CPE6, standard formulation, displacement-controlled plate) of the comparison."""
     g = geometry_for_dof(target_dof, skin_thickness="3 mm", element="CPE6", n_through=4)
@@ -256,7 +256,7 @@ def _warmup():
 
 
 def run_comparison(target_dof: int = 13000, repeat: int = 1, plate_u2: float = DEFAULT_PLATE_U2,
-                   penalty_factor: float = DEFAULT_PENALTY_FACTOR, protocol: str = "seed",
+                   penalty_factor: float = DEFAULT_PENALTY_FACTOR, protocol: str = "paper",
                    elastic: bool = False, predictor: str = "rate", backend: str = "auto",
                    check_internal_force: bool = False, workdir: str | None = None,
                    cache_dir: str | None = None, verbose: bool = False, histories: bool = False) -> dict:
@@ -348,7 +348,7 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--plate-u2", type=float, default=DEFAULT_PLATE_U2, help="[m], negative = down")
     ap.add_argument("--penalty-factor", type=float, default=DEFAULT_PENALTY_FACTOR)
-    ap.add_argument("--protocol", choices=sorted(PROTOCOLS), default="seed")
+    ap.add_argument("--protocol", choices=sorted(PROTOCOLS), default="paper")
     ap.add_argument("--elastic", action="store_true", help="the instantaneous Ogden alone (no Prony)")
     ap.add_argument("--predictor", choices=["rate", "none"], default="rate")
     ap.add_argument("--check-internal-force", action="store_true")
