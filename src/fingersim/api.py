@@ -30,7 +30,7 @@ from fingersim.errors import CaseError, SimulationError
 from fingersim.model.fe.build import build_fe_model, check_case as check_fe_case
 from fingersim.model.lumped import build_lumped_model
 from fingersim.post import fe_plots, lumped_plots
-from fingersim.post.fe_metrics import Protocol, run_summary as fe_run_summary
+from fingersim.post.fe_metrics import case_protocol, run_summary as fe_run_summary
 from fingersim.post.lumped_metrics import run_summary as lumped_run_summary
 from fingersim.results.fe import FEResult
 from fingersim.results.io import atomic_directory
@@ -137,25 +137,11 @@ def _run_lumped(case: LumpedCase, progress, check_stability: bool) -> LumpedResu
     return result(out, "ok")
 
 
-def fe_protocol(case: FECase) -> tuple[Protocol, bool]:
-    """(Protocol, no_recovery) of an FE case: the phases of its own load table (force or
-    displacement), the release from ``recovery.t_release`` or the table, the end of the step.
-    A load never released within the step has no recovery to measure (``no_recovery``)."""
-    T = case.procedure.duration
-    ph = case.plate.phases()
-    tr = case.release_time()
-    if tr is None:
-        return Protocol(t_load_end=min(ph.t_load_end, T), t_unload_start=min(ph.t_unload_start, T),
-                        t_release=T, t_end=T), True
-    return Protocol(t_load_end=ph.t_load_end, t_unload_start=ph.t_unload_start, t_release=tr, t_end=T,
-                    recovery_fraction=case.recovery.fraction), False
-
-
 def _run_fe(case: FECase, progress) -> FEResult:
     """The FE fingertip: mesh, material (Drucker-checked), the viscous step, the metrics."""
     model = build_fe_model(case)
     chash = case_hash(case)
-    protocol, no_recovery = fe_protocol(case)
+    protocol, no_recovery = case_protocol(case)
     warnings = ["no recovery metrics: the load is never released within the step"] if no_recovery else []
 
     def result(out, status: str, message: str | None = None) -> FEResult:

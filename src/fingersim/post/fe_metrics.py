@@ -137,6 +137,21 @@ class Protocol:
 CREEP_PROTOCOL = Protocol()
 
 
+def case_protocol(case: FECase) -> tuple[Protocol, bool]:
+    """(Protocol, no_recovery) of an FE case: the phases of its own load table (force or
+    displacement), the release from ``recovery.t_release`` or the table, the end of the step.
+    A load never released within the step has no recovery to measure (``no_recovery``)."""
+    T = case.procedure.duration
+    ph = case.plate.phases()
+    tr = case.release_time()
+    if tr is None:
+        return Protocol(t_load_end=min(ph.t_load_end, T), t_unload_start=min(ph.t_unload_start, T),
+                        t_release=T, t_end=T), True
+    return Protocol(t_load_end=ph.t_load_end, t_unload_start=ph.t_unload_start, t_release=tr, t_end=T,
+                    recovery_fraction=case.recovery.fraction), False
+
+
+
 # ---------------------------------------------------------------------------------------------
 # recovery
 # ---------------------------------------------------------------------------------------------
