@@ -101,7 +101,10 @@ class KernelModel(NamedTuple):
     lt_val: np.ndarray  # (nt,) [N] load tables' values
     lt_off: np.ndarray  # (nl + 1,) int64, component l is lt_*[lt_off[l]:lt_off[l + 1]]
     lt_ext: np.ndarray  # (nl,) bool, continue the last slope (True) or hold the last value
-    load_dirs: np.ndarray  # (nl, n) [-] b_l, the DOF-space direction of each load component
+    # the load directions b_l (F = sum_l b_l a_l), by their non-zero entries: b_l[dof] = coef
+    load_dof: np.ndarray  # (nb,) int64, the DOF of each entry
+    load_comp: np.ndarray  # (nb,) int64, its load component l
+    load_coef: np.ndarray  # (nb,) [-] its value
     # step constants
     h: float  # [s] time step
     theta_q: float  # [-] position weight on the Moreau DOFs
@@ -161,7 +164,7 @@ class Workspace(NamedTuple):
     basis_ok: np.ndarray  # (1,) int64, 1 if Binv/Bred hold a valid basis for that set
     # accumulators
     step: np.ndarray  # (1,) int64, steps taken in this run
-    n_rec: np.ndarray  # (1,) int64, rows of the record array written
+    n_rec: np.ndarray  # (1,) int64, rows of the current record buffer written
     lemke_calls: np.ndarray  # (1,) int64
     episodes: np.ndarray  # (1,) int64, gross-slip episodes (every loaded contact slips)
     partial_episodes: np.ndarray  # (1,) int64, partial-slip episodes (some contact slips)
@@ -535,35 +538,29 @@ def restore_start(st, ws):
 
 
 @njit(**STAGE)
-def rigid_rotation(km, st):
-    """The linearised rigid rotation sum m (X - X_c) x u / sum m |X - X_c|^2 [rad]."""
-    Xrel, mass_dof, q = km.Xrel, km.mass_dof, st.q
-    rot = 0.0
-    for i in range(q.shape[0] // 2):
-        rot += mass_dof[2 * i] * (Xrel[i, 0] * q[2 * i + 1] - Xrel[i, 1] * q[2 * i])
-    return rot * km.inv_iref
-
-
-@njit(**STAGE)
 def guards(km, st, ws):
     """The new state must be finite, its kinetic energy T within 4 (E(0) + W), the energy the
     state had and the loads' work put in (see the module docstring), and the lattice's rigid
     rotation within max_rot. Returns OK (and adds the step's work, records the rotation) or
     the guard's FAIL_* code with ws.fail_val (and ws.fail_ref)."""
-    rot = rigid_rotation(km, st)
-    v, xin, mass_dof, B, a3 = st.v, ws.xin, km.mass_dof, km.load_dirs, ws.a3
+    q, v, xin, mass_dof, Xrel, a3 = st.q, st.v, ws.xin, km.mass_dof, km.Xrel, ws.a3
+    dof, comp, coef = km.load_dof, km.load_comp, km.load_coef
     n = v.shape[0]
+    # one pass over the nodes: the rigid rotation sum m (X - X_c) x u / sum m |X - X_c|^2 and
+    # the kinetic energy 1/2 sum m |v|^2
+    rot = 0.0
     ke = 0.0
-    for i in range(n):
-        ke += mass_dof[i] * v[i] * v[i]
+    for i in range(n // 2):
+        m = mass_dof[2 * i]
+        rot += m * (Xrel[i, 0] * q[2 * i + 1] - Xrel[i, 1] * q[2 * i])
+        ke += m * (v[2 * i] * v[2 * i] + v[2 * i + 1] * v[2 * i + 1])
+    rot *= km.inv_iref
     ke *= 0.5
-    nl = B.shape[0]
-    work = 0.0  # h F(t + h/2) . (v_k + v_{k+1}) / 2
-    for l in range(nl):
-        bv = 0.0
-        for i in range(n):
-            bv += B[l, i] * (xin[n + i] + v[i])  # v_k + v_{k+1}
-        work += a3[nl + l] * bv
+    nl = a3.shape[0] // 3
+    work = 0.0  # F(t + h/2) . (v_k + v_{k+1}), F = sum_l b_l a_l(t + h/2)
+    for j in range(dof.shape[0]):
+        d = dof[j]
+        work += coef[j] * a3[nl + comp[j]] * (xin[n + d] + v[d])
     e_in = ws.energy_in[0] + 0.5 * km.h * work
     if not (np.isfinite(rot) and np.isfinite(ke)):
         return FAIL_NONFINITE
@@ -581,7 +578,7 @@ def guards(km, st, ws):
 
 @njit(**STAGE)
 def record(st, ws, rec):
-    """One row (t, q, v, p, status) of rec, at row ws.n_rec."""
+    """One row (t, q, v, p, status) of the record buffer rec (rows, 1 + 2n + 3nc), at row ws.n_rec."""
     q, v, p, status = st.q, st.v, st.p, st.status
     r = ws.n_rec[0]
     n = q.shape[0]
@@ -609,9 +606,10 @@ def stop(km, st, ws, rec, code):
 
 @njit(**STAGE)
 def run_steps(n_steps, km, st, ws, rec):
-    """Advance the state by n_steps, recording into rec (n_rows, 1 + 2n + 3nc) from row
-    ws.n_rec (rec has a row to spare for the last good step of a failed run). Returns OK, or
-    the FAIL_* code of the step ws.fail_step that failed (the state is then the last good one)."""
+    """Advance the state by n_steps, recording into the buffer rec (rows, 1 + 2n + 3nc) from row
+    ws.n_rec (the driver leaves room for every record of the call and the last good step of a
+    failed run). Returns OK, or the FAIL_* code of the step ws.fail_step that failed (the state
+    is then the last good one)."""
     for _ in range(n_steps):
         save_start(st, ws)
         predict(km, st, ws)

@@ -1,4 +1,14 @@
-"""Drive the compiled kernel: state, workspace, chunks with progress, failures with diagnosis.
+"""Drive the compiled kernel (:mod:`.kernel`): one run of a lumped model.
+
+:func:`simulate` takes the model and the case's validated sections (``integrator``, ``solver``,
+``output``, ``guards`` of :mod:`fingersim.case.lumped`, read as they are: no second set of
+defaults), builds the kernel's containers (:func:`kernel_model`, :func:`workspace`), runs the
+steps in calls of ``max(1000, n_steps // 100)`` steps (one progress report each) and returns a
+:class:`~fingersim.engine.lumped.output.LumpedOutput`; a guard's stop or a numerical failure
+raises :class:`~fingersim.errors.SimulationError` with the diagnosis and the run up to its last
+good step. The history is recorded into buffers of at most :data:`CHUNK_ROWS` rows allocated as
+the run goes, so memory follows what was simulated; :func:`history_bytes` tells beforehand what
+a whole run's records take.
 
 The engine never prints: it logs and calls an optional ``progress(done_steps, total_steps)``.
 """
@@ -23,6 +33,11 @@ from fingersim.errors import SimulationError
 from fingersim.model.lumped import LumpedModel
 
 log = logging.getLogger(__name__)
+
+CHUNK_ROWS = 16_384
+"""Rows of a record buffer (about 10 MB for the 3 x 5 lattice): the history is recorded into
+buffers of at most this many rows, allocated as the run goes, so that memory follows what was
+simulated; their fields are joined at the end."""
 
 ProgressFn = Callable[[int, int], None]
 
@@ -84,7 +99,7 @@ def kernel_model(model: LumpedModel, ops: StepOperators, solver: Solver, output:
         X0c=c(model.X0[model.contact_nodes]), plane_p=c(model.plane_point, dtype=float),
         plane_n=c(model.plane_normal, dtype=float), plane_t=c(model.plane_tangent, dtype=float),
         mu=c(model.mu, dtype=float), mass_dof=np.repeat(model.mass, 2), Xrel=c(Xrel),
-        lt_time=lt_time, lt_val=lt_val, lt_off=lt_off, lt_ext=lt_ext, load_dirs=load_directions(model),
+        lt_time=lt_time, lt_val=lt_val, lt_off=lt_off, lt_ext=lt_ext, **load_entries(model),
         h=float(ops.h), theta_q=float(ops.theta_q), e=float(model.restitution),
         tol=float(solver.tolerance), act_tol=float(model.activation_tolerance),
         max_rot=float(guards.max_rotation), inv_iref=float(inv_iref), every=int(output.every),
@@ -104,11 +119,17 @@ def _load_arrays(model: LumpedModel):
     return lt_time, lt_val, off, lt_ext
 
 
-def load_directions(model: LumpedModel) -> np.ndarray:
-    """(n_load, n_dof) [-] B^T: row l is b_l, F(t) = sum_l b_l a_l(t)."""
-    if not model.loads:
-        return np.zeros((0, model.n_dof))
-    return np.ascontiguousarray(np.stack([L.b for L in model.loads]), dtype=float)
+def load_entries(model: LumpedModel) -> dict[str, np.ndarray]:
+    """The non-zero entries of the load directions b_l (F(t) = sum_l b_l a_l(t)): their DOFs,
+    load components and values, each (nb,)."""
+    dof, comp, coef = [], [], []
+    for l, L in enumerate(model.loads):
+        nz = np.flatnonzero(L.b)
+        dof.extend(nz)
+        comp.extend([l] * len(nz))
+        coef.extend(L.b[nz])
+    return {"load_dof": np.array(dof, dtype=np.int64), "load_comp": np.array(comp, dtype=np.int64),
+            "load_coef": np.array(coef, dtype=float)}
 
 
 def energy(model: LumpedModel, q: np.ndarray, v: np.ndarray) -> float:
@@ -137,6 +158,44 @@ def rotation_reference(model: LumpedModel):
     return Xrel, (1.0 / I if I > 0 else 0.0)
 
 
+def history_bytes(model: LumpedModel, integrator: Integrator, output: Output) -> int:
+    """[bytes] What the records of a run to its end take: n_steps // every + 1 rows of t, q, v, p
+    (float64) and CSTATUS (int8). They are recorded into buffers as the run goes, and joined
+    into the output at the end, which needs about twice this for a moment. Refuse a run before
+    it starts when that exceeds the memory at hand."""
+    n_steps = int(round(integrator.duration / integrator.dt))
+    rows = n_steps // output.every + 1
+    n, nc = model.n_dof, model.n_contact
+    return rows * (8 * (1 + 2 * n + 2 * nc) + nc)
+
+
+class _History:
+    """The records of a run, in buffers of at most CHUNK_ROWS rows (t, q, v, p, status) allocated
+    as it goes, each kept with the rows written; joined into the output's fields at the end."""
+
+    def __init__(self, n: int, nc: int):
+        self.n, self.nc = n, nc
+        self.parts: list[np.ndarray] = []  # (rows_i, 1 + 2n + 3nc) each, the rows written
+
+    def buffer(self, rows: int) -> np.ndarray:
+        return np.empty((rows, 1 + 2 * self.n + 3 * self.nc))
+
+    def keep(self, rec: np.ndarray, rows: int) -> None:
+        if rows:
+            self.parts.append(rec[:rows])
+
+    def assemble(self) -> dict[str, np.ndarray]:
+        """t (n_rec,), q, v (n_rec, n), p (n_rec, 2nc), cstatus (n_rec, nc) int8: new arrays (the
+        buffers are freed with this object)."""
+        n, nc = self.n, self.nc
+        cols = {"t": slice(0, 1), "q": slice(1, 1 + n), "v": slice(1 + n, 1 + 2 * n),
+                "p": slice(1 + 2 * n, 1 + 2 * n + 2 * nc), "cstatus": slice(1 + 2 * n + 2 * nc, None)}
+        out = {f: np.concatenate([b[:, c] for b in self.parts]) for f, c in cols.items()}
+        out["t"] = out["t"][:, 0]
+        out["cstatus"] = out["cstatus"].astype(np.int8)
+        return out
+
+
 def simulate(model: LumpedModel, integrator: Integrator, solver: Solver, output: Output, guards: Guards,
              *, state: LumpedState | None = None, progress: ProgressFn | None = None) -> LumpedOutput:
     """Integrate ``model`` over ``integrator.duration`` with the case's validated sections
@@ -153,41 +212,48 @@ def simulate(model: LumpedModel, integrator: Integrator, solver: Solver, output:
     if n_steps < 1:
         raise SimulationError(f"duration {integrator.duration} s is shorter than one step dt = {dt} s")
     every = output.every
-    n_rec = n_steps // every + 1
     n, nc = model.n_dof, model.n_contact
-    # one row per record: (t, q, v, p, status), split into named arrays below; a row to spare
-    # for the last good step of a run that fails
-    rec = np.empty((n_rec + 1, 1 + 2 * n + 3 * nc))
     kst = K.KernelState(t=np.full(1, float(st.t)), q=st.q.astype(float), v=st.v.astype(float),
                         p=st.p.astype(float), status=st.cstatus.astype(np.int8))
-    rec[0] = np.concatenate([kst.t, kst.q, kst.v, kst.p, kst.status])
     ws = workspace(model, ops)
-    ws.n_rec[0] = 1
     ws.energy_in[0] = energy_in_start(model, kst.q, kst.v)
     km = kernel_model(model, ops, solver, output, guards)
+    # rows to come: one per `every` steps, the initial state, and the last good step of a run
+    # that fails between two records
+    history = _History(n, nc)
+    rec = history.buffer(min(CHUNK_ROWS, n_steps // every + 2))
+    K.record(kst, ws, rec)  # record 0: the initial state
 
-    chunk = max(1000, n_steps // 100)
+    chunk = max(1000, n_steps // 100)  # steps per kernel call (and per progress report)
     done = 0
     code = OK
     t0 = _time.perf_counter()
     while done < n_steps:
-        m = min(chunk, n_steps - done)
+        # a call of m steps writes (done + m) // every - done // every records, and one more if
+        # it fails: the most steps the rows left in the buffer hold
+        fit = (len(rec) - int(ws.n_rec[0]) + done // every) * every - 1 - done
+        if fit < 1:
+            history.keep(rec, int(ws.n_rec[0]))
+            rec = history.buffer(min(CHUNK_ROWS, (n_steps - done) // every + 2))
+            ws.n_rec[0] = 0
+            fit = (len(rec) + done // every) * every - 1 - done
+        m = min(chunk, n_steps - done, fit)
         code = K.run_steps(m, km, kst, ws, rec)
         done = int(ws.step[0])
         if progress is not None:
             progress(done, n_steps)
         if code != OK:
             break
+    history.keep(rec, int(ws.n_rec[0]))
     wall = _time.perf_counter() - t0
-    r = int(ws.n_rec[0])
+    records = history.assemble()
+    del history, rec  # the buffers
     message, t_fail = None, None
     if code != OK:
         t_fail = st.t + (int(ws.fail_step[0]) + 1) * dt
         message = _diagnose(code, ws, t_fail, model, integrator, solver, guards)
     out = LumpedOutput(
-        t=rec[:r, 0].copy(), q=rec[:r, 1:1 + n].copy(), v=rec[:r, 1 + n:1 + 2 * n].copy(),
-        p=rec[:r, 1 + 2 * n:1 + 2 * n + 2 * nc].copy(),
-        cstatus=rec[:r, 1 + 2 * n + 2 * nc:].astype(np.int8), dt=dt,
+        **records, dt=dt,
         steps=done, slip_path=ws.slip_path.copy(), episodes=int(ws.episodes[0]),
         partial_episodes=int(ws.partial_episodes[0]),
         max_penetration=max(0.0, float(ws.max_pen[0])), max_residual=float(ws.max_res[0]),
