@@ -461,12 +461,13 @@ def test_zero_restitution_does_not_make_every_step_dissipative():
     (2, 2, 0.0, {"node": "s2", "fy": "-1 uN"}, 1e-4),  # micronewtons, |q_LCP| ~ 1e-8 m/s
 ], ids=["2x2-stick-slip", "4x6-1gf", "2x2-1uN"])
 def test_lemke_warm_start_never_stops_a_run(rows, columns, mu, load, dt):
-    """The cached-basis fast path (``basis_apply``) accepts a basis whose basic values are
-    >= -1e-12 (1 + max|q|) and clips them to 0: an absolute tolerance, so for small free
+    """The cached-basis fast path once accepted a basis whose basic values were
+    >= -1e-12 (1 + max|q|) and clipped them to 0: an absolute tolerance, so for small free
     velocities (small loads, or a basic variable just crossing zero) it returned impulses with
     an fc2d residual of 1e-9 .. 0.3 and the kernel stopped the run with "the contact LCP
-    failed", although a cold Lemke solves the same step to 1e-17. Since 957c0c2 the kernel
-    re-pivots when the warm start fails the residual; these three cases stopped before it."""
+    failed", although a cold Lemke solves the same step to 1e-17. Since 957c0c2 the kernel's
+    fast path (``kernel._cached_basis``) checks the residual and re-pivots when it fails;
+    these three cases stopped before it."""
     case = parse_case({"model": {"lattice": {"rows": rows, "columns": columns}}, "contact": {"mu": mu},
                        "loads": [load]})
     model = build_lumped_model(case)

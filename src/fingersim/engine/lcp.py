@@ -62,9 +62,10 @@ Solvers
   revised form, and every computed quantity within its error bound (product round-off plus
   ``||B^-1_i||`` times the measured residual of the basis system) is an exact zero, so that
   the lexicographic rule sees the true degeneracy of closed contacts.
-* :func:`solve_basis`, :func:`basis_inverse`, :func:`basis_apply`: the warm-start fast path.
-  Given a complementary basis (the previous step's), solve for the basic variables and test
-  feasibility; if feasible, that basis solves the new LCP and no pivoting is needed.
+* :func:`basis_inverse`: for the warm-start fast path. The inverse of a complementary basis
+  (the previous step's) gives the basic variables of a new LCP with the same matrix,
+  ``x_B = B^-1 q``; if they are feasible, that basis solves the new LCP and no pivoting is
+  needed (the lumped kernel's ``_cached_basis``).
 * :func:`pgs_fc2d`: projected (block) Gauss-Seidel on the 2D Coulomb problem directly, one
   contact at a time, each local 2x2 problem solved exactly by enumerating its four cases
   (separation, stick, slide forward, slide backward) (Jean 1999; Acary & Brogliato 2008,
@@ -81,15 +82,13 @@ Residuals
 
   ``r = 0`` iff ``p`` solves the problem, since ``p in K, uhat in K*, p . uhat = 0`` is the
   De Saxce bipotential form of Signorini + Coulomb.
-* :func:`lcp_residual`: ``||min(z, M z + q)||_inf / (1 + ||q||_inf)``.
 
 All functions are numba kernels over arrays. They take their work arrays as arguments and
 do not allocate, except :func:`lemke_workspace` (the allocator) and :func:`basis_inverse`
 (called only when the basis changes, O(n^3); one (n,) pivot record).
 
 Accuracy: Lemke's answers satisfy the complementarity conditions to ~1e-12 relative to the
-data (ties and zeros are decided within ~1e-14 relative error bounds); the warm-start tests
-accept a basis when its basic variables are >= -1e-12 (1 + max|q|) (plus round-off).
+data (ties and zeros are decided within ~1e-14 relative error bounds).
 
 References
 ----------
@@ -128,11 +127,6 @@ LEMKE_MAX_PIVOTS = 2
 _ZERO_RTOL = 1e-14
 _SAFETY = 10.0
 _TIE_RTOL = 1e-14
-# Feasibility tolerance of the warm-start tests, relative to 1 + max|q| (plus a round-off
-# allowance _ROUND_MULT n _UNIT sum |products| for the computed w or x_B).
-_FEAS_RTOL = 1e-12
-_UNIT = 2.220446049250313e-16
-_ROUND_MULT = 4.0
 # Singularity threshold of the dense factorisations, relative to the largest entry.
 _SING_RTOL = 1e-14
 
@@ -515,7 +509,7 @@ def lemke(M, q, z, w, zbasic, tab, max_pivots):
         basic point (without ``z0``) and are not a solution.
     zbasic : (n,) uint8, output
         1 where ``z_i`` is basic in the final basis, 0 where ``w_i`` is. On success this is a
-        complementary basis for :func:`solve_basis` / :func:`basis_inverse` (except after
+        complementary basis for :func:`basis_inverse` (except after
         a stop with ``z0`` at zero that no degenerate pivot could remove; that basis is
         singular and :func:`basis_inverse` says so).
     tab : (n, n+9) float64
@@ -645,117 +639,6 @@ def lemke(M, q, z, w, zbasic, tab, max_pivots):
 # Warm start: complementary basis given
 # --------------------------------------------------------------------------------------------
 @njit(**JIT)
-def _feas_tol(q):
-    qmax = 0.0
-    for i in range(q.shape[0]):
-        if abs(q[i]) > qmax:
-            qmax = abs(q[i])
-    return _FEAS_RTOL * (1.0 + qmax)
-
-
-@njit(**JIT)
-def solve_basis(M, q, zbasic, z, w, lu_work, piv_work):
-    """Solve the LCP in a given complementary basis and test its feasibility.
-
-    ``z_S = solve(M_SS, -q_S)`` on ``S = {i: zbasic[i] == 1}``, ``z_i = 0`` elsewhere,
-    ``w = M z + q``, by Gaussian elimination with partial pivoting.
-
-    Parameters
-    ----------
-    M : (n, n) float64
-        LCP matrix.
-    q : (n,) float64
-        LCP vector.
-    zbasic : (n,) uint8
-        Complementary basis, 1 where ``z_i`` is basic (e.g. the previous step's from
-        :func:`lemke`).
-    z, w : (n,) float64, output
-        Basic solution (meaningful when True is returned).
-    lu_work : (n, n) float64
-        Workspace for the factorisation of ``M_SS``.
-    piv_work : (n,) int64
-        Workspace for the basic index set.
-
-    Returns
-    -------
-    bool
-        True iff ``M_SS`` is non-singular and ``z >= -tol``, ``w >= -tol`` with
-        ``tol = 1e-12 (1 + max|q|)`` (plus ``1e-12 max|z|`` for ``z``, and for ``w_i`` the
-        round-off allowance ``4 n eps sum_j |M_ij z_j|``): the basis then solves this LCP.
-    """
-    n = q.shape[0]
-    k = 0
-    for i in range(n):
-        if zbasic[i] != 0:
-            piv_work[k] = i
-            k += 1
-    # Augmented system [M_SS | -q_S]; the right-hand side lives in z[0:k] during elimination.
-    amax = 0.0
-    for a in range(k):
-        ia = piv_work[a]
-        for b in range(k):
-            v = M[ia, piv_work[b]]
-            lu_work[a, b] = v
-            if abs(v) > amax:
-                amax = abs(v)
-        z[a] = -q[ia]
-    stol = _SING_RTOL * amax
-    for c in range(k):
-        pr = c
-        pv = abs(lu_work[c, c])
-        for a in range(c + 1, k):
-            if abs(lu_work[a, c]) > pv:
-                pv = abs(lu_work[a, c])
-                pr = a
-        if pv <= stol or pv == 0.0:
-            return False
-        if pr != c:
-            for b in range(c, k):
-                t = lu_work[c, b]
-                lu_work[c, b] = lu_work[pr, b]
-                lu_work[pr, b] = t
-            t = z[c]
-            z[c] = z[pr]
-            z[pr] = t
-        inv = 1.0 / lu_work[c, c]
-        for a in range(c + 1, k):
-            f = lu_work[a, c] * inv
-            if f != 0.0:
-                for b in range(c + 1, k):
-                    lu_work[a, b] -= f * lu_work[c, b]
-                z[a] -= f * z[c]
-    for c in range(k - 1, -1, -1):
-        s = z[c]
-        for b in range(c + 1, k):
-            s -= lu_work[c, b] * z[b]
-        z[c] = s / lu_work[c, c]
-    # Scatter z[0:k] to the basic positions, backwards (piv_work[a] >= a).
-    for a in range(k - 1, -1, -1):
-        z[piv_work[a]] = z[a]
-    for i in range(n):
-        if zbasic[i] == 0:
-            z[i] = 0.0
-    tol = _feas_tol(q)
-    zmax = 0.0
-    for i in range(n):
-        if abs(z[i]) > zmax:
-            zmax = abs(z[i])
-    ok = True
-    for i in range(n):
-        s = q[i]
-        e = 0.0
-        for j in range(n):
-            t = M[i, j] * z[j]
-            s += t
-            e += abs(t)
-        w[i] = s
-        # Round-off allowance of w = M z + q when |M| |z| >> |q| (large impulses).
-        if s < -(tol + _ROUND_MULT * n * _UNIT * e) or z[i] < -(tol + _FEAS_RTOL * zmax):
-            ok = False
-    return ok
-
-
-@njit(**JIT)
 def basis_inverse(M, zbasic, Binv_out):
     """Inverse of the complementary basis matrix, for the cached warm-start path.
 
@@ -828,56 +711,6 @@ def basis_inverse(M, zbasic, Binv_out):
                 A[a, c] = A[a, pr]
                 A[a, pr] = t
     return True
-
-
-@njit(**JIT)
-def basis_apply(Binv, M, q, zbasic, z, w):
-    """Basic solution of the LCP in a cached basis: ``x_B = B^-1 q``, allocation-free.
-
-    Parameters
-    ----------
-    Binv : (n, n) float64
-        Basis inverse from :func:`basis_inverse` for this ``zbasic`` (and this ``M``).
-    M : (n, n) float64
-        LCP matrix (not needed by the formula; kept so the signature matches
-        :func:`solve_basis`).
-    q : (n,) float64
-        LCP vector.
-    zbasic : (n,) uint8
-        Complementary basis, 1 where ``z_i`` is basic.
-    z, w : (n,) float64, output
-        ``z_i = x_B[i]`` where ``zbasic[i]``, else 0; ``w_i = x_B[i]`` where not, else 0.
-        Values in ``[-tol, 0)`` are clipped to 0.
-
-    Returns
-    -------
-    bool
-        True iff all ``x_B >= -tol``, ``tol = 1e-12 (1 + max|q|)`` (plus the round-off
-        allowance ``4 n eps sum_k |Binv_ik q_k|``): the basis then solves this LCP.
-    """
-    n = q.shape[0]
-    tol = _feas_tol(q)
-    ok = True
-    for i in range(n):
-        s = 0.0
-        e = 0.0
-        for k in range(n):
-            t = Binv[i, k] * q[k]
-            s += t
-            e += abs(t)
-        if s < 0.0:
-            # Round-off allowance of the product when it cancels.
-            if s < -(tol + _ROUND_MULT * n * _UNIT * e):
-                ok = False
-            else:
-                s = 0.0
-        if zbasic[i] != 0:
-            z[i] = s
-            w[i] = 0.0
-        else:
-            w[i] = s
-            z[i] = 0.0
-    return ok
 
 
 # --------------------------------------------------------------------------------------------
@@ -1047,36 +880,3 @@ def fc2d_residual(W, q, mu, p):
         if qn > qmax:
             qmax = qn
     return rmax / (pmax + qmax + 1e-300)
-
-
-@njit(**JIT)
-def lcp_residual(M, q, z):
-    """Natural-map residual of an LCP: ``||min(z, M z + q)||_inf / (1 + ||q||_inf)``.
-
-    Parameters
-    ----------
-    M : (n, n) float64
-        LCP matrix.
-    q : (n,) float64
-        LCP vector.
-    z : (n,) float64
-        Candidate solution.
-
-    Returns
-    -------
-    float
-        Residual (unit of ``z`` and ``w``, relative to ``1 + ||q||_inf``).
-    """
-    n = q.shape[0]
-    rmax = 0.0
-    qmax = 0.0
-    for i in range(n):
-        s = q[i]
-        for j in range(n):
-            s += M[i, j] * z[j]
-        m = min(z[i], s)
-        if abs(m) > rmax:
-            rmax = abs(m)
-        if abs(q[i]) > qmax:
-            qmax = abs(q[i])
-    return rmax / (1.0 + qmax)

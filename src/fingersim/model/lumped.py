@@ -13,7 +13,8 @@ Equations of motion (q: displacement from the stress-free reference X0, all SI):
 - Contact: node c touches the plane through p0 with unit normal n and tangent t;
   gap g_c = n . (X0_c + u_c - p0), normal velocity u_N = n . v_c, slip velocity u_T = t . v_c.
 
-The model is immutable; the time-varying state lives in :class:`fingersim.engine.lumped.LumpedState`.
+The model is immutable; the time-varying state lives in
+:class:`fingersim.engine.lumped.simulate.LumpedState`.
 """
 from __future__ import annotations
 

@@ -14,16 +14,13 @@ from scipy.linalg import null_space
 from scipy.optimize import linprog
 
 from fingersim.engine.lcp import (
-    basis_apply,
     basis_inverse,
     fc2d_residual,
     fc2d_to_lcp,
-    lcp_residual,
     lcp_to_fc2d,
     lemke,
     lemke_workspace,
     pgs_fc2d,
-    solve_basis,
 )
 
 HYP = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -32,6 +29,20 @@ HYP = settings(max_examples=150, deadline=None, suppress_health_check=[HealthChe
 # ----------------------------------------------------------------------------------------
 # helpers
 # ----------------------------------------------------------------------------------------
+def lcp_residual(M, q, z):
+    """Natural-map residual of an LCP, ||min(z, M z + q)||_inf / (1 + ||q||_inf): 0 iff z
+    solves it."""
+    return float(np.abs(np.minimum(z, M @ z + q)).max() / (1.0 + np.abs(q).max()))
+
+
+def basic_solution(Binv, q, zbasic):
+    """(z, w, x_B) of the LCP in the basis whose inverse is Binv: x_B = B^-1 q, z_i = x_B[i]
+    where z_i is basic, w_i = x_B[i] where w_i is (the kernel's warm-start fast path)."""
+    xB = Binv @ q
+    basic = zbasic == 1
+    return np.where(basic, xB, 0.0), np.where(basic, 0.0, xB), xB
+
+
 def run_lemke(M, q, max_pivots=None):
     n = q.shape[0]
     z = np.empty(n)
@@ -252,7 +263,7 @@ def test_lemke_fc2d_invariants_rank_deficient(prob):
 
 @HYP
 @given(fc2d_problems())
-def test_warm_start_reproduces_lemke(prob):
+def test_the_basis_inverse_reproduces_lemke_and_warm_starts_the_next_step(prob):
     W, q, mu, H = prob
     status, p, M, ql, z, w, zb = solve_fc2d_lemke(W, q, mu)
     if status != 0:
@@ -261,33 +272,26 @@ def test_warm_start_reproduces_lemke(prob):
     scale = 1e-8 * (1 + np.abs(z).max())
     Binv = np.empty((n, n))
     if not basis_inverse(M, zb, Binv):
-        # Lemke may stop at a solution with an incomplete (singular) basis; then both
-        # warm-start paths must refuse it.
+        # Lemke may stop at a solution with an incomplete (singular) basis; then the warm
+        # start must refuse it.
         B = np.where(zb == 1, -M, np.eye(n))
         assert np.linalg.cond(B) > 1e10
         return
-    z2, w2 = np.empty(n), np.empty(n)
-    assert basis_apply(Binv, M, ql, zb, z2, w2)
+    B = np.where(zb == 1, -M, np.eye(n))  # the basis matrix of w - M z = q
+    assert np.abs(Binv @ B - np.eye(n)).max() <= 1e-8 * np.linalg.cond(B)
+    z2, w2, _ = basic_solution(Binv, ql, zb)
     assert np.allclose(z2, z, rtol=0, atol=scale)
     assert np.allclose(w2, np.where(zb == 1, 0.0, w), rtol=0, atol=scale)
-    z3, w3 = np.empty(n), np.empty(n)
-    lu, piv = np.empty((n, n)), np.empty(n, dtype=np.int64)
-    assert solve_basis(M, ql, zb, z3, w3, lu, piv)
-    assert np.allclose(z3, z, rtol=0, atol=scale)
-    assert np.allclose(w3, w, rtol=0, atol=scale)
-    # Next time step: a slightly different free velocity. Whenever the old basis is declared
-    # feasible, it must solve the new LCP.
+    # Next time step: a slightly different free velocity. Whenever the old basis is feasible
+    # (its basic values >= 0 up to the kernel's 1e-12 relative test), it solves the new LCP.
     rng = np.random.default_rng(int(np.abs(q).sum() * 1e6) % 2**32)
     q2 = q + 1e-3 * np.abs(q).max() * rng.normal(size=q.size)
     ql2 = np.empty(n)
     fc2d_to_lcp(W, q2, mu, M, ql2)
-    if basis_apply(Binv, M, ql2, zb, z2, w2):
+    z2, w2, xB = basic_solution(Binv, ql2, zb)
+    if xB.min() >= -1e-12 * np.abs(xB).max():
+        z2 = np.maximum(z2, 0.0)
         assert lcp_residual(M, ql2, z2) < 1e-10
-        w_ref = (M @ z2 + ql2)[zb == 0]
-        atol = 1e-12 * np.abs(ql2).max() + 1e-14 * (np.abs(M) @ np.abs(z2)).max()
-        assert np.allclose(w2[zb == 0], w_ref, rtol=1e-10, atol=atol)
-    if solve_basis(M, ql2, zb, z3, w3, lu, piv):
-        assert lcp_residual(M, ql2, z3) < 1e-10
 
 
 @HYP
@@ -353,15 +357,6 @@ def test_fc2d_residual_flags_wrong_answers():
     assert fc2d_residual(W, q, mu, p_ok) < 1e-15
     for p_bad in ([0.0, 0.0], [2.0, 1.0], [2.0, -6.0], [4.0, -2.0], [1.0, -0.5]):
         assert fc2d_residual(W, q, mu, np.array(p_bad)) > 0.05
-
-
-def test_lcp_residual_definition():
-    rng = np.random.default_rng(3)
-    M = rng.normal(size=(5, 5))
-    q = rng.normal(size=5)
-    z = rng.normal(size=5)
-    ref = np.abs(np.minimum(z, M @ z + q)).max() / (1 + np.abs(q).max())
-    assert lcp_residual(M, q, z) == pytest.approx(ref, rel=1e-14)
 
 
 # ----------------------------------------------------------------------------------------
@@ -467,7 +462,7 @@ def test_lemke_pivot_limit():
     assert status == 2
 
 
-def test_basis_apply_detects_infeasible_basis():
+def test_the_basis_inverse_detects_an_infeasible_basis_and_a_singular_one():
     # Basis of one problem, applied to a problem it does not solve.
     M = np.array([[2.0, 1.0], [1.0, 2.0]])
     q1 = np.array([-1.0, -1.0])
@@ -475,12 +470,9 @@ def test_basis_apply_detects_infeasible_basis():
     assert status == 0 and np.all(zb == 1)
     Binv = np.empty((2, 2))
     assert basis_inverse(M, zb, Binv)
-    z2, w2 = np.empty(2), np.empty(2)
-    assert basis_apply(Binv, M, np.array([-1.0, -0.8]), zb, z2, w2)
-    assert np.allclose(z2, [0.4, 0.2], rtol=1e-14)
-    assert not basis_apply(Binv, M, np.array([-1.0, 1.0]), zb, z2, w2)
-    assert not solve_basis(
-        M, np.array([-1.0, 1.0]), zb, z2, w2, np.empty((2, 2)), np.empty(2, dtype=np.int64)
-    )
+    z2, _, xB = basic_solution(Binv, np.array([-1.0, -0.8]), zb)
+    assert xB.min() >= 0 and np.allclose(z2, [0.4, 0.2], rtol=1e-14)
+    _, _, xB = basic_solution(Binv, np.array([-1.0, 1.0]), zb)
+    assert xB.min() < 0  # z = (1, -1): this basis does not solve it
     # Singular basis is reported.
     assert not basis_inverse(np.zeros((2, 2)), np.array([1, 0], dtype=np.uint8), Binv)

@@ -32,8 +32,8 @@ others f with classical RK4; the springs couple them explicitly::
 The split is explicit: its stability limit comes from the model (see ``stability``); its
 Delassus operator H_c M_c^-1 H_c^T is block-diagonal, one 2 x 2 block per contact. Because the
 network is linear, the RK4 stages collapse into constant matrices (Rx, Rc0, Rc1, Ra) computed
-here by matrix algebra; :mod:`fingersim.engine.lumped.reference` evaluates the same stages one
-by one, and the tests check that the two agree to round-off.
+here by matrix algebra; ``tests/unit/test_lumped_kernel_reference.py`` evaluates the same
+stages one by one from M, K and C and checks that the kernel agrees to round-off.
 """
 from __future__ import annotations
 

@@ -70,7 +70,7 @@ def workspace(model: LumpedModel, ops: StepOperators) -> K.Workspace:
     nl = len(model.loads)
     npred = len(ops.pred)
     nf = len(ops.free)
-    i1 = _int_slot
+    i1 = _int_slot  # short, for the table below
     return K.Workspace(
         xin=np.zeros(2 * n + 3 * nl), a3=np.zeros(3 * nl), vfree=np.zeros(npred), v2=np.zeros(npred),
         q2=np.zeros(n), zin=np.zeros(2 * nf + 3 * npred + 3 * nl), xfn=np.zeros(2 * nf),
@@ -146,8 +146,8 @@ def energy_in_start(model: LumpedModel, q: np.ndarray, v: np.ndarray) -> float:
     if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
         return 0.0
     m = np.repeat(model.mass, 2)
-    e_round = model.n_dof * np.finfo(float).eps * 0.5 * (np.abs(q) @ np.abs(model.K) @ np.abs(q) + np.sum(m * v * v))
-    return max(energy(model, q, v), 0.0) + float(e_round)
+    terms = np.abs(q) @ np.abs(model.K) @ np.abs(q) + np.sum(m * v * v)  # [J] times 2
+    return max(energy(model, q, v), 0.0) + float(model.n_dof * np.finfo(float).eps * 0.5 * terms)
 
 
 def rotation_reference(model: LumpedModel):
