@@ -24,7 +24,7 @@ from fingersim._version import __version__
 from fingersim.case import FECase, LumpedCase, case_hash, load_case as _load_case, resolve_case_path
 from fingersim.case import shipped_case_names
 from fingersim.engine import fe as fe_engine
-from fingersim.engine.lumped.simulate import simulate
+from fingersim.engine.lumped.simulate import history_bytes, simulate
 from fingersim.engine.lumped.stability import stability_limit
 from fingersim.errors import CaseError, SimulationError
 from fingersim.model.fe.build import build_fe_model, check_case as check_fe_case
@@ -39,6 +39,7 @@ from fingersim.results.lumped import LumpedResult
 log = logging.getLogger(__name__)
 
 Result = LumpedResult | FEResult
+MAX_HISTORY_BYTES = 2 * 2**30  # [bytes] of records a lumped run may hold in memory (joined: twice, briefly)
 ProgressFn = Callable[[float, float], None]  # (done, total): steps of a lumped run, seconds of an FE step
 
 
@@ -57,10 +58,10 @@ def shipped_cases() -> list[str]:
 
 def check(case) -> None:
     """What ``fingersim validate`` checks beyond the schema (raises CaseError): the node
-    references and the contact nodes on the plane (lumped); the geometry's sizes and the material,
-    which must exist and be Drucker-stable (FE)."""
+    references, the contact nodes on the plane and the size of the recorded history (lumped);
+    the geometry's sizes and the material, which must exist and be Drucker-stable (FE)."""
     if isinstance(case, LumpedCase):
-        build_lumped_model(case)
+        _check_history(case, build_lumped_model(case))
     elif isinstance(case, FECase):
         check_fe_case(case)
     else:
@@ -106,8 +107,19 @@ def write(result: Result, out: str | Path, *, figures: bool = True, overwrite: b
 # the two engines
 # ---------------------------------------------------------------------------------------------
 
+def _check_history(case: LumpedCase, model) -> None:
+    """A run whose records would not fit in :data:`MAX_HISTORY_BYTES` is refused before it starts,
+    with the ``output.every`` that fits."""
+    size = history_bytes(model, case.integrator, case.output)
+    if size > MAX_HISTORY_BYTES:
+        need = math.ceil(size / MAX_HISTORY_BYTES * case.output.every)
+        raise CaseError("output.every", case.output.every, f"the recorded history would take {size / 2**30:.3g} "
+                        f"GiB (more than {MAX_HISTORY_BYTES / 2**30:g} GiB): record every >= {need} steps")
+
+
 def _run_lumped(case: LumpedCase, progress, check_stability: bool) -> LumpedResult:
     model = build_lumped_model(case)
+    _check_history(case, model)
     i = case.integrator
     warnings: list[str] = []
     h_lim = math.inf

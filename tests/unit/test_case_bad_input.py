@@ -9,7 +9,10 @@ import tomllib
 import pytest
 
 from fingersim.case import load_case, parse_case, to_document
-from fingersim.case.lumped import LumpedCase, MAX_HISTORY_BYTES, history_bytes
+from fingersim.api import MAX_HISTORY_BYTES, check
+from fingersim.case.lumped import LumpedCase
+from fingersim.engine.lumped.simulate import history_bytes
+from fingersim.model.lumped import build_lumped_model
 from fingersim.case.toml import dumps, read_toml
 from fingersim.errors import CaseError
 from fingersim.materials import load_material
@@ -128,17 +131,16 @@ def test_a_window_longer_than_the_run():
 
 
 def test_a_history_too_large_to_hold_is_refused_before_it_runs():
-    err = refused(lumped(integrator={"duration": "1e4 s"}), "output.every", "GiB")
-    every = int(str(err).rsplit(">= ", 1)[1].split()[0])
-    ok = parse_case(lumped(integrator={"duration": "1e4 s"}, output={"every": every}))
-    assert history_bytes(ok) <= MAX_HISTORY_BYTES
+    case = parse_case(lumped(integrator={"duration": "1e4 s"}))
+    with pytest.raises(CaseError) as ei:
+        check(case)
+    assert ei.value.field == "output.every" and "GiB" in str(ei.value)
+    every = int(str(ei.value).rsplit(">= ", 1)[1].split()[0])
+    ok = case.replace({"output.every": every})
+    check(ok)
+    assert history_bytes(build_lumped_model(ok), ok.integrator, ok.output) <= MAX_HISTORY_BYTES
     with pytest.raises(CaseError, match="GiB"):
-        ok.replace({"output.every": every - 1})
-
-
-def test_history_bytes_counts_what_a_record_holds():
-    c = parse_case(lumped(integrator={"dt": "1 ms", "duration": "1 s"}, output={"every": 10}))
-    assert history_bytes(c) == 8 * 101 * (1 + 4 * 15 + 3 * 5)
+        check(ok.replace({"output.every": every - 1}))
 
 
 def test_fe_frames_and_release_within_the_step():

@@ -71,8 +71,9 @@ def test_bad_case_files(tmp_path, text, field, words):
     out = tmp_path / "out"
     t0 = time.perf_counter()
     for cmd in (("run", case, "--out", out), ("validate", case), ("show", case)):
-        if cmd[0] == "show" and field in ("geometry", "geometry.contact_size", "geometry.bone_height"):
-            continue  # show prints the resolved case: the mesh sizes are checked when it runs
+        if cmd[0] == "show" and field in ("geometry", "geometry.contact_size", "geometry.bone_height") \
+                or cmd[0] == "show" and words == "GiB":
+            continue  # show prints the resolved case: the mesh and the history's size are checked at run
         line = one_line_exit_2(invoke(*cmd), field, words)
         assert "x" * 200 not in line and "y" * 200 not in line
     assert time.perf_counter() - t0 < 60  # "10**10**8 N" is refused, not evaluated

@@ -7,7 +7,6 @@ non-smooth contact considering flexibility of skin", extended abstract): its Tab
 """
 from __future__ import annotations
 
-import math
 from typing import Annotated, Literal, Union
 
 from pydantic import Field, model_validator
@@ -16,7 +15,6 @@ from fingersim.case.fields import CaseName, Force, Integer, Length, Quantity, Re
 from fingersim.case.section import Section, field_error
 
 MAX_STEPS = 10**9  # [-] steps in one run (about 15 min of engine time at 0.8 us a step)
-MAX_HISTORY_BYTES = 2 * 2**30  # [bytes] of recorded history a run may hold in memory
 DEFAULT_WINDOW = 0.25  # [s] the final window of the regime classification, or half a shorter run
 
 NodeRef = Union[Annotated[int, Field(strict=True)], str]
@@ -217,21 +215,4 @@ class LumpedCase(Section):
         w = self.classify.window
         if w is not None and w > i.duration:
             raise field_error(("classify", "window"), w, f"must be <= integrator.duration = {i.duration:g} s")
-        size = history_bytes(self)
-        if size > MAX_HISTORY_BYTES:
-            need = math.ceil(size / MAX_HISTORY_BYTES * self.output.every)
-            raise field_error(("output", "every"), self.output.every,
-                              f"the recorded history would take {size / 2**30:.3g} GiB (more than "
-                              f"{MAX_HISTORY_BYTES / 2**30:g} GiB): record every >= {need} steps")
         return self
-
-
-def history_bytes(case: LumpedCase) -> int:
-    """[bytes] the recorded history of a run takes in memory: per record, time, q and v of every
-    node (2 + 2 values), and the two impulses and the status of every contact, in float64."""
-    m = case.model
-    n_node = m.lattice.rows * m.lattice.columns if m.kind == "lattice" else len(m.nodes)
-    n_contact = len(case.contact.nodes) if case.contact.nodes is not None else (
-        m.lattice.columns if m.kind == "lattice" else 0)
-    n_rec = case.n_steps // case.output.every + 1
-    return 8 * n_rec * (1 + 4 * n_node + 3 * n_contact)
