@@ -125,13 +125,15 @@ SEED_DROP = Scenario(F_T=0.0, F_N=0.0, gravity=G0, lift=3e-4, tilt=0.03, scheme=
 
 @st.composite
 def scenarios(draw, schemes=("theta_moreau_jean", "moreau_rk4"), thetas=(0.5,)):
-    F_N = draw(st.one_of(st.just(0.0), st.floats(0.0, 5.0)))
+    # loads are 0 or at least 1 mN: a load of 1e-308 N scales the whole state into subnormal
+    # numbers, where relative round-off is no longer 1e-16 (hypothesis found F_T = 2.2e-308 N)
+    F_N = draw(st.one_of(st.just(0.0), st.floats(1e-3, 5.0)))
     return Scenario(
         rows=draw(st.integers(2, 4)),
         columns=draw(st.integers(2, 6)),
         F_N=F_N,
         # beyond ~2 F_N the lattice overturns at once (its free linearised rotation)
-        F_T=draw(st.one_of(st.just(0.0), st.floats(0.0, 2.0 * F_N + 0.5))),
+        F_T=draw(st.one_of(st.just(0.0), st.floats(1e-3, 2.0 * F_N + 0.5))),
         mu=draw(st.floats(0.0, 1.9)),
         e=draw(st.one_of(st.just(0.0), st.floats(0.0, 1.0))),
         inclination=draw(st.floats(-10.0, 10.0)),
