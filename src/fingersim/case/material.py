@@ -62,11 +62,9 @@ class OgdenSpec(Section):
         return _one_of_nu_or(d, info, "D")
 
 
-class NeoHookeSpec(Section):
-    """``[hyperelastic]`` of a neo-Hookean material: C10 [Pa] (mu = 2 C10)."""
+class _NuOrD1(Section):
+    """Compressibility of the one-term forms: nu [-], or the compliance D1 [1/Pa]."""
 
-    model: Literal["neo_hooke"]
-    C10: Pressure
     nu: Real | None = None
     D1: Compliance | None = None
 
@@ -76,19 +74,19 @@ class NeoHookeSpec(Section):
         return _one_of_nu_or(d, info, "D1")
 
 
-class MooneyRivlinSpec(Section):
+class NeoHookeSpec(_NuOrD1):
+    """``[hyperelastic]`` of a neo-Hookean material: C10 [Pa] (mu = 2 C10)."""
+
+    model: Literal["neo_hooke"]
+    C10: Pressure
+
+
+class MooneyRivlinSpec(_NuOrD1):
     """``[hyperelastic]`` of a Mooney-Rivlin material: C10, C01 [Pa]."""
 
     model: Literal["mooney_rivlin"]
     C10: Pressure
     C01: Pressure
-    nu: Real | None = None
-    D1: Compliance | None = None
-
-    @field_validator("D1")
-    @classmethod
-    def _compressibility(cls, d, info: ValidationInfo):
-        return _one_of_nu_or(d, info, "D1")
 
 
 Hyperelastic = Annotated[Union[OgdenSpec, NeoHookeSpec, MooneyRivlinSpec], Field(discriminator="model")]
