@@ -333,6 +333,7 @@ class _SweepCommand:
 
     def __init__(self) -> None:
         self.out: Path | None = None  # set once the sweep has finished and its table is written
+        self.partial: str | None = None  # what an interrupted command leaves behind, if not a sweep's table
 
     def finished(self, out: Path) -> None:
         self.out = out
@@ -366,6 +367,8 @@ def _sweep_command() -> Iterator[_SweepCommand]:
         if result is not None:
             msg = (f"[yellow]interrupted:[/] {len(result.records)} of {len(result.plan.points)} runs finished "
                    f"and are in {escape(str(result.out))}/results.csv; run the same command again to do the rest")
+        elif cmd.partial is not None:
+            msg = f"[yellow]interrupted:[/] {escape(cmd.partial)}"
         elif cmd.out is not None:
             msg = (f"[yellow]interrupted[/] after the sweep had finished: its table is in "
                    f"{escape(str(cmd.out))}/results.csv")
@@ -578,12 +581,14 @@ def _study(cmd, name, out, quick, figures, scheduler, workers, overwrite, histor
 def demo(out: Path = typer.Option(Path("results"), "--out", "-o")) -> None:
     """Run the studies of both papers (lumped finger, skin recovery) and write their results and figures
     (what `make demo` runs)."""
-    from fingersim.studies.demo import run_demo  # lazy: LAZY_API and the sweep machinery (1.4-1.6 s, measured)
+    with _sweep_command() as cmd:
+        from fingersim.studies.demo import run_demo  # lazy: LAZY_API and the sweep machinery (1.4-1.6 s, measured)
 
-    _quiet_dask()
-    with _progress() as prog:
-        task = prog.add_task("demo", total=1.0)
-        lines = run_demo(out, progress=lambda d, t, label: prog.update(task, completed=d / t, description=label))
+        cmd.partial = f"the parts of the demo that finished are in {out}/; `fingersim demo` makes them again"
+        _quiet_dask()
+        with _progress() as prog:
+            task = prog.add_task("demo", total=1.0)
+            lines = run_demo(out, progress=lambda d, t, label: prog.update(task, completed=d / t, description=label))
     for line in lines:
         typer.echo(line)
 
