@@ -53,9 +53,12 @@ def phases(times: Sequence[float], values: Sequence[float]) -> Phases:
 
 
 class Geometry(Section):
-    """The parametric fingertip half-section (symmetry at x = 0, base on y = 0), or a mesh file."""
+    """The parametric fingertip section (half: symmetry at x = 0; full: both halves; base on y = 0),
+    or a mesh file."""
 
     variant: Literal["uniform_skin", "fixed_outer"] = "uniform_skin"
+    section: Literal["half", "full"] = Field(
+        "half", description="half: x >= 0 with the symmetry line x = 0 (node set symmetry); full: both halves")
     skin_thickness: Quantity("length", gt=0) = Field("3 mm", description="skin thickness t [m]")
     bone_half_width: Quantity("length", gt=0) = Field("5 mm", description="uniform_skin: bone half-width [m]")
     bone_height: Quantity("length", gt=0) = Field("4 mm", description="uniform_skin: bone height [m]")
@@ -76,6 +79,23 @@ class Material(Section):
     name: Text = Field("gls40_silicone", description="a library material, or a path to a material file")
     formulation: Literal["standard", "fbar"] = Field(
         "standard", description="fbar: locking-free for nu -> 0.5 (F-bar)")
+
+
+BOUNDARY_KINDS = ("fixed", "roller_x", "roller_y")
+
+
+class Boundary(Section):
+    """A support on a named node set of the mesh (one ``[[boundary]]`` table).
+
+    ``fixed``: u_x = u_y = 0 (Abaqus ENCASTRE / PINNED in 2D); ``roller_x``: u_x = 0, u_y free
+    (Abaqus XSYMM: symmetry about a plane x = const); ``roller_y``: u_y = 0, u_x free (YSYMM).
+    Without any ``[[boundary]]`` the geometry's own supports apply
+    (:data:`fingersim.model.fe.build.DEFAULT_SUPPORTS`)."""
+
+    set: Text = Field(..., description="a node set of the mesh (fingertip: base, bone, symmetry, surface; "
+                      "block: bottom, top, left, right)")
+    kind: Literal[BOUNDARY_KINDS] = Field(
+        ..., description="fixed: u_x = u_y = 0; roller_x: u_x = 0 (Abaqus XSYMM); roller_y: u_y = 0 (YSYMM)")
 
 
 class Plate(Section):
@@ -162,6 +182,8 @@ class FECase(Section):
     description: Text = ""
     geometry: Geometry = Field(default_factory=Geometry)
     material: Material = Field(default_factory=Material)
+    boundary: list[Boundary] = Field(default_factory=list, description="supports on node sets; none: the "
+                                     "geometry's own (fingertip half section: base and bone fixed, symmetry roller_x)")
     plate: Plate = Field(default_factory=Plate)
     procedure: Procedure = Field(default_factory=Procedure)
     output: Output = Field(default_factory=Output)

@@ -159,6 +159,12 @@ def skin_area(g: Geometry) -> float:
     return t * quarter_perimeter(a, b) + skin_side(g) * math.pi * t * t / 4.0
 
 
+def node_set_names(g: Geometry) -> tuple[str, ...]:
+    """The node sets of the parametric mesh of ``g`` (known without meshing it)."""
+    names = ("base", "bone", "surface")
+    return names + ("symmetry",) if g.section == "half" else names
+
+
 def check_geometry(g: Geometry) -> None:
     """Refuse a fingertip section that cannot be meshed sensibly, with a CaseError naming the
     field the user wrote (``geometry.contact_size``), its value and what is allowed.
