@@ -153,10 +153,11 @@ def surface_length(g: Geometry) -> float:
 
 
 def skin_area(g: Geometry) -> float:
-    """Exact skin area [m^2] of the half section: ``t L +- pi t^2 / 4`` (module docstring)."""
+    """Exact skin area [m^2] of the section: ``t L +- pi t^2 / 4`` for the half (module
+    docstring), twice that for the full section."""
     a, b = ellipse_axes(g)
     t = g.skin_thickness
-    return t * quarter_perimeter(a, b) + skin_side(g) * math.pi * t * t / 4.0
+    return (t * quarter_perimeter(a, b) + skin_side(g) * math.pi * t * t / 4.0) * _halves(g)
 
 
 def node_set_names(g: Geometry) -> tuple[str, ...]:
@@ -275,12 +276,20 @@ def _element_count(g: Geometry) -> float:
     length = surface_length(g)
     n_arc = w * rho / g.contact_size + (length - w) * rho / g.far_size
     n_t = max(1.0, t * rho / g.contact_size if g.n_through is None else g.n_through * rho)
-    per_quad = 2 if g.element == "CPE6" else 1
+    per_quad = (2 if g.element == "CPE6" else 1) * _halves(g)
     n = n_arc * n_t * per_quad
     if n <= MAX_ELEMENTS:
-        lay = _layout_for(g, rho)
-        n = lay.n_arc * lay.n_through * per_quad
+        n = _n_elements(g, _layout_for(g, rho))
     return n
+
+
+def _halves(g: Geometry) -> int:
+    """2 for the full section (the half section and its mirror image), else 1."""
+    return 2 if g.section == "full" else 1
+
+
+def _n_elements(g: Geometry, lay: "ArcLayout") -> int:
+    return lay.n_arc * lay.n_through * (2 if g.element == "CPE6" else 1) * _halves(g)
 
 
 def arc_layout(g: Geometry) -> "ArcLayout":
@@ -296,7 +305,10 @@ def mesh_dof(g: Geometry) -> int:
 
 def _dof(g: Geometry, lay: "ArcLayout") -> int:
     na, nt = lay.n_arc, lay.n_through
-    return 2 * ((2 * na + 1) * (2 * nt + 1) - (na * nt if g.element == "CPE8" else 0))
+    half = (2 * na + 1) * (2 * nt + 1) - (na * nt if g.element == "CPE8" else 0)
+    if g.section == "full":  # the mirror image shares the 2 nt + 1 nodes of the symmetry line
+        return 2 * (2 * half - (2 * nt + 1))
+    return 2 * half
 
 
 def geometry_for_dof(target_dof: int, **fields_) -> Geometry:
@@ -322,7 +334,7 @@ def geometry_for_dof(target_dof: int, **fields_) -> Geometry:
     best = None
     for rho in rho0 * np.exp(np.linspace(-0.7, 0.7, 281)):
         lay = _layout_for(base, float(rho))
-        if lay.n_arc * lay.n_through * (2 if base.element == "CPE6" else 1) > MAX_ELEMENTS:
+        if _n_elements(base, lay) > MAX_ELEMENTS:
             continue
         dof = _dof(base, lay)
         err = abs(dof - target)
@@ -726,8 +738,48 @@ def fingertip_mesh(geometry: Geometry | None = None) -> Mesh:
             "gmsh_seconds": seconds,
         },
     )
+    if p.section == "full":
+        mesh = mirrored(mesh)
     log.debug("fingertip mesh: %d nodes, %d %s elements in %.2f s", mesh.n_node, mesh.n_elem, p.element, seconds)
     return mesh
+
+
+def mirrored(mesh: Mesh, line: str = "symmetry") -> Mesh:
+    """The mesh joined with its mirror image ``(x, y) -> (-x, y)`` on the node set ``line`` (on x = 0).
+
+    The nodes of ``line`` are shared (they are their own images), every other node gets an image
+    with its x negated exactly; the image of an element is renumbered counter-clockwise. Every
+    node and element set of the same name holds a member and its image (``line`` itself is
+    dropped: it is no boundary any more), sensors keep their nodes (on ``line`` they are their
+    own images). Nodes are renumbered by reverse Cuthill-McKee as a new mesh is; ``info`` is the
+    half's with ``"section": "full"``.
+    """
+    shared = np.asarray(mesh.node_sets[line], dtype=np.int64)
+    n = mesh.n_node
+    others = np.setdiff1d(np.arange(n), shared)
+    image = np.arange(n, dtype=np.int64)
+    image[others] = n + np.arange(len(others))
+    nodes = np.vstack([mesh.nodes, mesh.nodes[others] * np.array([-1.0, 1.0])])
+    ne = mesh.n_elem
+    elements = np.vstack([mesh.elements, image[mesh.elements][:, _REVERSED[mesh.kind]]])
+    perm = _rcm_order(elements, len(nodes))  # perm[new] = old
+    new_of_old = np.empty_like(perm)
+    new_of_old[perm] = np.arange(len(perm))
+    elements = new_of_old[elements]
+    order = np.argsort(elements.min(axis=1), kind="stable")  # order[new element] = old element
+    elements = elements[order]
+    new_elem = np.empty_like(order)
+    new_elem[order] = np.arange(len(order))
+
+    def nodes_of(ids):
+        return np.unique(new_of_old[np.concatenate([ids, image[ids]])])
+
+    node_sets = {k: nodes_of(np.asarray(v, dtype=np.int64)) for k, v in mesh.node_sets.items() if k != line}
+    element_sets = {k: np.sort(new_elem[np.concatenate([v, np.asarray(v, dtype=np.int64) + ne])])
+                    for k, v in mesh.element_sets.items()}
+    return Mesh(nodes=nodes[perm], elements=elements, kind=mesh.kind, element_sets=element_sets,
+                node_sets=node_sets, sensors={k: int(new_of_old[v]) for k, v in mesh.sensors.items()},
+                info={**mesh.info, "section": "full"})
 
 
 def _rcm_order(elements: np.ndarray, n_node: int) -> np.ndarray:
