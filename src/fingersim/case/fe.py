@@ -13,6 +13,7 @@ protocol's.
 """
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from typing import Literal, Sequence
 
@@ -52,11 +53,34 @@ def phases(times: Sequence[float], values: Sequence[float]) -> Phases:
     return Phases(t[i0], t[i1], t[zero[0]] if zero else None)
 
 
+LAYER_TOLERANCE = 1e-9  # [-] relative: layers whose thicknesses sum to the skin's within this fill it
+_SET_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]{0,63}")
+
+
+class Layer(Section):
+    """One layer of the skin (or of the block), in a list from the outer surface inwards (one
+    ``[[geometry.layers]]`` table): its thickness, its material and the name of its element set."""
+
+    thickness: Quantity("length", gt=0) | None = Field(
+        None, description="[m]; may be left out on the last layer, which then fills the rest")
+    material: Text | None = Field(None, description="a library material or a material file; default material.name")
+    name: Text | None = Field(None, description="its element set; default layer_<i> (i = 0 at the surface)")
+
+    @field_validator("name")
+    @classmethod
+    def _set_name(cls, v):
+        if v is not None and not _SET_NAME.fullmatch(v):
+            raise ValueError("a name of letters, digits and _ . - (at most 64, starting with a letter or _)")
+        return v
+
+
 class Geometry(Section):
     """The parametric fingertip section (half: symmetry at x = 0; full: both halves; base on y = 0),
-    or a mesh file."""
+    a rectangular block (``variant = "block"``: [0, block_width] x [0, block_height]), or a mesh
+    file. ``layers``: the skin (the block) as a stack of layers from the outer surface (the top)
+    inwards, each its own element set and material."""
 
-    variant: Literal["uniform_skin", "fixed_outer"] = "uniform_skin"
+    variant: Literal["uniform_skin", "fixed_outer", "block"] = "uniform_skin"
     section: Literal["half", "full"] = Field(
         "half", description="half: x >= 0 with the symmetry line x = 0 (node set symmetry); full: both halves")
     skin_thickness: Quantity("length", gt=0) = Field("3 mm", description="skin thickness t [m]")
@@ -64,21 +88,86 @@ class Geometry(Section):
     bone_height: Quantity("length", gt=0) = Field("4 mm", description="uniform_skin: bone height [m]")
     outer_half_width: Quantity("length", gt=0) = Field("8 mm", description="fixed_outer: outer half-width [m]")
     outer_height: Quantity("length", gt=0) = Field("8 mm", description="fixed_outer: outer height [m]")
+    block_width: Quantity("length", gt=0) = Field("10 mm", description="block: width along x [m]")
+    block_height: Quantity("length", gt=0) = Field("5 mm", description="block: height along y [m]")
+    element_size: Quantity("length", gt=0) = Field("0.5 mm", description="block: element size [m]")
     element: Literal["CPE8", "CPE6"] = "CPE8"
     n_through: Integer | None = Field(None, ge=1, le=200, description="elements through the skin; default from contact_size")
     contact_size: Quantity("length", gt=0) = Field("0.25 mm", description="element size under the plate [m]")
     far_size: Quantity("length", gt=0) = Field("1 mm", description="element size at the base [m]")
     refine_width: Quantity("length", gt=0) = Field("4 mm", description="arc length refined under the plate [m]")
     refinement: Real = Field(1.0, gt=0, le=64, description="divides every element size [-]")
+    layers: list[Layer] = Field(default_factory=list, description="the skin (block) as layers from the outer "
+                                "surface (top) inwards; none: one material, material.name")
     out_of_plane_thickness: Quantity("length", gt=0) = Field(
         "10 mm", description="plane-strain slice thickness [m]; Abaqus' default is 1 length unit")
     mesh_file: Text | None = Field(None, description="a gmsh .msh (or any meshio) file with named regions")
+
+    @property
+    def layered_thickness(self) -> float:
+        """[m] what the layers fill: the skin thickness, or the block's height."""
+        return self.block_height if self.variant == "block" else self.skin_thickness
+
+    def layer_thicknesses(self) -> tuple[float, ...]:
+        """[m] the layers' thicknesses from the outer surface inwards (the last one filling the
+        rest if left out); one layer, the whole skin (block), without ``layers``."""
+        total = self.layered_thickness
+        if not self.layers:
+            return (total,)
+        given = [x.thickness for x in self.layers]
+        if given[-1] is None:
+            given[-1] = total - sum(given[:-1])
+        return tuple(given)
+
+    def layer_names(self) -> tuple[str, ...]:
+        """The element sets of the layers (surface first): their names, else ``layer_<i>``."""
+        return tuple(x.name or f"layer_{i}" for i, x in enumerate(self.layers))
+
+    @model_validator(mode="after")
+    def _layers_and_variant(self):
+        if self.variant == "block" and self.section != "half":
+            raise field_error(("section",), self.section, "the block is meshed whole (its sides are the node sets "
+                              "left and right): section is for the fingertip; leave it out")
+        if not self.layers:
+            return self
+        if self.mesh_file:
+            raise field_error(("layers",), f"{len(self.layers)} layers", "layers are for the parametric geometries; "
+                              "a mesh file gives its materials by element region: [material.regions]")
+        total = self.layered_thickness
+        what = "block_height" if self.variant == "block" else "skin_thickness"
+        tol = LAYER_TOLERANCE * total
+        cum = 0.0
+        for i, layer in enumerate(self.layers):
+            if layer.thickness is None:
+                if i != len(self.layers) - 1:
+                    raise field_error(("layers", i, "thickness"), None, "required on every layer but the last (which "
+                                      "may fill the rest)")
+                if not cum < total - tol:
+                    raise field_error(("layers", i - 1, "thickness"), f"{self.layers[i - 1].thickness:g} m",
+                                      f"the layers above the last fill {what} = {total:g} m already ({cum:g} m)")
+                continue
+            cum += layer.thickness
+            if cum > total + tol:
+                raise field_error(("layers", i, "thickness"), f"{layer.thickness:g} m",
+                                  f"the layers are thicker than {what} = {total:g} m (down to this one: {cum:g} m)")
+        if self.layers[-1].thickness is not None and cum < total - tol:
+            raise field_error(("layers", len(self.layers) - 1, "thickness"), f"{self.layers[-1].thickness:g} m",
+                              f"the layers sum to {cum:g} m, less than {what} = {total:g} m: leave out the last "
+                              f"layer's thickness to fill the rest")
+        names = self.layer_names()
+        for i, name in enumerate(names):
+            if name in names[:i] or name in ("skin", "block"):
+                raise field_error(("layers", i, "name"), name, "a name of its own (not another layer's, not skin "
+                                  "or block: those hold every element)")
+        return self
 
 
 class Material(Section):
     name: Text = Field("gls40_silicone", description="a library material, or a path to a material file")
     formulation: Literal["standard", "fbar"] = Field(
         "standard", description="fbar: locking-free for nu -> 0.5 (F-bar)")
+    regions: dict[str, Text] = Field(default_factory=dict, description="mesh file: element region -> material "
+                                     "(library name or file), covering every element; none: material.name")
 
 
 BOUNDARY_KINDS = ("fixed", "roller_x", "roller_y")

@@ -769,9 +769,12 @@ class Assembler:
     def _states(self, state_old, state_new):
         if not self.viscous:
             return self._dummy_state, self._dummy_state
-        shape = (self.mesh.n_elem, self.element.nq, self.state_rows, 4)
+        ne, nq, rows = self.mesh.n_elem, self.element.nq, self.state_rows
+        shape = (ne, nq, rows, 4)
         for name, st in (("state_old", state_old), ("state_new", state_new)):
-            if st is None or st.shape != shape or st.dtype != np.float64 or not st.flags.c_contiguous:
+            # more rows than this law's are allowed: a composite's state holds its longest Prony series
+            if st is None or st.ndim != 4 or st.shape[:2] != (ne, nq) or st.shape[2] < rows or st.shape[3] != 4 \
+                    or st.dtype != np.float64 or not st.flags.c_contiguous:
                 raise ValueError(f"{name}: a C-contiguous float64 array {shape} is required for a Prony material")
         if state_old is state_new:
             raise ValueError("state_old and state_new must be different arrays")
@@ -787,6 +790,13 @@ class Assembler:
         if not self.elements.size:
             return -1
         return int(self.elements[np.argmin(self.jmin[self.elements])])
+
+    def _share_buffers(self, other: "Assembler") -> None:
+        """Write into ``other``'s force and tangent buffers, point status and element J (the
+        parts of a :class:`CompositeAssembler`: each writes its own elements' rows)."""
+        self.status, self.jmin, self._f, self._data = other.status, other.jmin, other._f, other._data
+        if self.parallel and other.parallel:
+            self._fe_all, self._ke_all = other._fe_all, other._ke_all
 
     # -- the work ---------------------------------------------------------------------------
     def assemble(self, u, *, dt: float = 0.0, state_old=None, state_new=None, tangent: bool = True,
@@ -816,18 +826,19 @@ class Assembler:
             n_bad = assemble_serial(*args)
         return Assembled(f, data_arr if tangent else None, self.status, self.jmin, int(n_bad), self._worst())
 
-    def output(self, u, *, dt: float = 0.0, state_old=None, state_new=None):
+    def output(self, u, *, dt: float = 0.0, state_old=None, state_new=None, le=None, sig=None):
         """``(LE, S)`` at the integration points: (ne, nq, 4) [-] and (ne, nq, 4) [Pa] Cauchy.
 
-        Rows of elements outside this assembler's set are NaN. Viscoelastic: as in
+        Rows of elements outside this assembler's set are NaN (or, with ``le`` / ``sig`` given,
+        arrays to write this set's rows into, left as they are). Viscoelastic: as in
         :meth:`assemble` (``state_new`` is written; pass a scratch array to keep it apart).
         """
         u = self._u(u)
         so, sn = self._states(state_old, state_new if state_new is not None else
                               (None if state_old is None else np.empty_like(state_old)))
         ne, nq = self.n_points
-        le = np.full((ne, nq, 4), np.nan)
-        sig = np.full((ne, nq, 4), np.nan)
+        le = np.full((ne, nq, 4), np.nan) if le is None else le
+        sig = np.full((ne, nq, 4), np.nan) if sig is None else sig
         n_bad = output_points(self.elements, self.conn, self.dNdX, self.wdet, self.dNdX0, self.proj, u, self.form,
                               self.j0mode, self.viscous, self.props, self.terms,
                               prony_weight_table(float(dt), self.terms), so, sn, le, sig,
@@ -847,3 +858,102 @@ class Assembler:
     def matrix(self, data=None):
         """The tangent as a CSR matrix (n_dof, n_dof) [N/m] on ``data`` (default: the last one)."""
         return self.pattern.matrix(self._data if data is None else data)
+
+
+class CompositeAssembler:
+    """Several materials on one mesh: one :class:`Assembler` per element set (its ``parts``),
+    sharing the reference data (gradients, CSR pattern), the force and tangent buffers, the
+    per-point status and the per-element J; their forces and tangents are summed on the shared
+    pattern and their point output merged. The interface is the :class:`Assembler`'s.
+
+    ``regions``: the laws per element set, objects with ``material`` (:class:`Ogden` or
+    :class:`Prony`) and ``elements`` ((k,) int) (:class:`~fingersim.model.fe.model.MaterialRegion`),
+    together a partition of the elements. ``elements``: cover only these elements (each part
+    keeps its share; parts left with none are dropped, one kept if all are). Other arguments as
+    :class:`Assembler`'s, the same for every part. One region is one :class:`Assembler` called
+    straight through: no cost over it (measured: the same force, tangent and output bit for
+    bit, and the same time).
+
+    The viscous history of the composite is one array (ne, nq, rows, 4), ``rows`` the largest
+    ``2n + 2`` of its Prony laws: each law reads and writes its own elements' rows ``0 .. 2n+1``
+    (a law with fewer terms leaves the rest of its rows unused; an elastic law none).
+    """
+
+    def __init__(self, mesh, regions, *, thickness: float, formulation: str = "standard", j0: str | None = None,
+                 elements=None, parallel: bool = False, reference: Reference | None = None):
+        regions = list(regions)
+        if not regions:
+            raise ValueError("regions: at least one material region")
+        shares = [np.asarray(r.elements, dtype=np.int64) for r in regions]
+        if elements is not None:
+            keep = np.asarray(elements, dtype=np.int64)
+            shares = [np.intersect1d(x, keep) for x in shares]
+        picked = [k for k, x in enumerate(shares) if x.size] or [0]
+        parts = []
+        for k in picked:
+            part = Assembler(mesh, regions[k].material, thickness=thickness, formulation=formulation, j0=j0,
+                             elements=None if (elements is None and len(regions) == 1) else shares[k],
+                             parallel=parallel, reference=reference if not parts else parts[0].reference)
+            if parts:
+                part._share_buffers(parts[0])
+            parts.append(part)
+        self.parts = tuple(parts)
+        first = parts[0]
+        self.mesh = mesh
+        self.reference = first.reference
+        self.pattern = first.pattern
+        self.n_dof = first.n_dof
+        self.thickness = first.thickness
+        self.formulation = formulation
+        self.viscous = any(p.viscous for p in parts)
+        self.state_rows = max(p.state_rows for p in parts)
+        self.status, self.jmin = first.status, first.jmin
+        self.elements = np.unique(np.concatenate([p.elements for p in parts]))
+        self.reference_volume = float(sum(p.reference_volume for p in parts))  # [m^3]
+
+    @property
+    def n_points(self) -> tuple[int, int]:
+        return self.parts[0].n_points
+
+    def new_state(self) -> np.ndarray:
+        """Zero history (ne, nq, rows, 4) [Pa] (see the class docstring); (0, 0, 0, 4) if all elastic."""
+        if len(self.parts) == 1 or not self.viscous:
+            return self.parts[0].new_state()
+        ne, nq = self.n_points
+        return np.zeros((ne, nq, self.state_rows, 4))
+
+    def assemble(self, u, *, dt: float = 0.0, state_old=None, state_new=None, tangent: bool = True,
+                 f=None, data=None, accumulate: bool = False) -> Assembled:
+        """The parts' internal forces (n_dof,) [N] and tangents (nnz,) [N/m] summed; as :meth:`Assembler.assemble`."""
+        if len(self.parts) == 1:
+            return self.parts[0].assemble(u, dt=dt, state_old=state_old, state_new=state_new, tangent=tangent,
+                                          f=f, data=data, accumulate=accumulate)
+        n_bad = 0
+        for k, part in enumerate(self.parts):
+            res = part.assemble(u, dt=dt, state_old=state_old if part.viscous else None,
+                                state_new=state_new if part.viscous else None, tangent=tangent, f=f, data=data,
+                                accumulate=accumulate or k > 0)
+            f, data = res.f_int, res.data if tangent else data
+            n_bad += res.n_bad
+        worst = int(self.elements[np.argmin(self.jmin[self.elements])]) if self.elements.size else -1
+        return Assembled(f, data if tangent else None, self.status, self.jmin, n_bad, worst)
+
+    def output(self, u, *, dt: float = 0.0, state_old=None, state_new=None):
+        """``(LE, S)`` (ne, nq, 4) [-], [Pa] of every part, merged; as :meth:`Assembler.output`."""
+        if len(self.parts) == 1:
+            return self.parts[0].output(u, dt=dt, state_old=state_old, state_new=state_new)
+        ne, nq = self.n_points
+        le = np.full((ne, nq, 4), np.nan)
+        sig = np.full((ne, nq, 4), np.nan)
+        for part in self.parts:
+            part.output(u, dt=dt, state_old=state_old if part.viscous else None,
+                        state_new=state_new if part.viscous else None, le=le, sig=sig)
+        return le, sig
+
+    def strain_energy(self, u) -> float:
+        """Elastic strain energy [J] of every part (elastic laws only)."""
+        return float(sum(p.strain_energy(u) for p in self.parts))
+
+    def matrix(self, data=None):
+        """The tangent as a CSR matrix (n_dof, n_dof) [N/m] on ``data`` (default: the last one)."""
+        return self.parts[0].matrix(data)

@@ -35,7 +35,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from fingersim.case.fe import Procedure
-from fingersim.engine.fe.assembly import Assembled, Assembler
+from fingersim.engine.fe.assembly import Assembled, CompositeAssembler
 from fingersim.engine.fe.contact import PlateContact
 from fingersim.engine.fe.linear import linear_solver
 from fingersim.engine.fe.sparse import FreeDofSystem
@@ -69,8 +69,9 @@ class Solver:
         mesh = model.mesh
         # element matrices in parallel, scattered serially (deterministic): 2.2x faster on 2 idle
         # cores at 13k DOF, no slower on a loaded machine
-        self.asm = Assembler(mesh, model.material, thickness=model.thickness, formulation=model.formulation,
-                             parallel=numba.get_num_threads() > 1 and mesh.n_elem >= 64)
+        self.asm = CompositeAssembler(mesh, model.material_regions(), thickness=model.thickness,
+                                      formulation=model.formulation,
+                                      parallel=numba.get_num_threads() > 1 and mesh.n_elem >= 64)
         self.pattern = self.asm.pattern
         self.sys = FreeDofSystem(self.pattern, model.fixed)
         self.free = self.sys.free

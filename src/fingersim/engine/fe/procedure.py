@@ -10,7 +10,8 @@ prescribed U2, or released at zero force once the force is back to zero
 (:mod:`fingersim.engine.fe.newton`) from a predicted start (:mod:`fingersim.engine.fe.predictor`).
 
 Increments (this module): automatic, limited by CETOL on the viscous strain increment (see
-:func:`viscous_error`): an increment whose error exceeds ``cetol`` is redone with
+:func:`viscous_error`, the worst over the viscoelastic materials of a layered model:
+:func:`increment_error`): an increment whose error exceeds ``cetol`` is redone with
 ``dt * max(0.25, 0.8 sqrt(cetol / e))``, and the next one grows by that margin (at most x1.5)
 within [``min_increment``, ``max_increment``]. A Newton failure cuts the increment back by 4,
 down to ``min_increment``, below which the step stops. Increments land exactly on the
@@ -41,9 +42,10 @@ log = logging.getLogger(__name__)
 ProgressFn = Callable[[float, float], None]
 
 
-def viscous_error(material, visc_old: np.ndarray, visc_new: np.ndarray, dt: float) -> float:
+def viscous_error(material, visc_old: np.ndarray, visc_new: np.ndarray, dt: float, elements=None) -> float:
     r"""CETOL-like error of an increment: the change over the increment of the viscous strain
-    rate, times dt, at the worst point and term::
+    rate, times dt, at the worst point and term of the Prony law ``material`` (on ``elements``
+    (k,) int of the histories (ne, nq, rows, 4) [Pa]; default all)::
 
         e = max |dt (eps_v'(t_{n+1}) - eps_v'(t_n))|,   eps_v,i' = (g_i S0iso - Q_i) / (tau_i 2 mu0)
 
@@ -53,6 +55,8 @@ def viscous_error(material, visc_old: np.ndarray, visc_new: np.ndarray, dt: floa
     """
     if visc_new.size == 0:
         return 0.0
+    if elements is not None:
+        visc_old, visc_new = visc_old[elements], visc_new[elements]
     g = material.terms[:, 0]
     tau = material.terms[:, 2]
     n = len(g)
@@ -65,6 +69,17 @@ def viscous_error(material, visc_old: np.ndarray, visc_new: np.ndarray, dt: floa
 
     diff = rate(visc_new) - rate(visc_old)
     return float(np.abs(diff).max() * dt / (2.0 * mu0))
+
+
+def increment_error(asm, visc_old: np.ndarray, visc_new: np.ndarray, dt: float) -> float:
+    """The CETOL measure of an increment over every viscoelastic material of the assembler
+    ``asm`` (:class:`~fingersim.engine.fe.assembly.CompositeAssembler`): the worst of their
+    :func:`viscous_error` on their own elements (0 for an elastic model)."""
+    if not asm.viscous:
+        return 0.0
+    if len(asm.parts) == 1:
+        return viscous_error(asm.parts[0].material, visc_old, visc_new, dt)
+    return max(viscous_error(p.material, visc_old, visc_new, dt, p.elements) for p in asm.parts if p.viscous)
 
 
 def run_procedure(solver: Solver, frame_times, *, on_increment: Callable[[Increment], None] | None = None,
@@ -97,7 +112,7 @@ def run_procedure(solver: Solver, frame_times, *, on_increment: Callable[[Increm
                                       lam_n, lam_prev)
             try:
                 new, f, its, passes, mode = solver.increment(state, t_new, dt_try, u0, d0, active0)
-                err = viscous_error(model.material, state.visc, new.visc, dt_try) if solver.asm.viscous else 0.0
+                err = increment_error(solver.asm, state.visc, new.visc, dt_try)
                 if err > s.cetol and dt_try > s.min_increment * 1.0001:
                     dt = max(s.min_increment, dt_try * max(0.25, 0.8 * math.sqrt(s.cetol / err)))
                     cutbacks += 1

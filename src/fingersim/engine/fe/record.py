@@ -12,8 +12,8 @@ S (extrapolated and averaged over the elements), CPRESS = lambda_i / A_i (the no
 over its tributary area: :func:`~fingersim.model.fe.geometry.tributary_lengths` times the
 out-of-plane thickness) and COPEN = h0 + d - y_i on every surface node (held ones too).
 
-The recorder owns its assemblers: one over all elements (frames) and one over the elements
-holding a sensor node (every other increment: only those rows are read). They evaluate the
+The recorder owns its (composite: one part per material) assemblers: one over all elements
+(frames) and one over the elements holding a sensor node (every other increment: only those rows are read). They evaluate the
 converged state with the viscous history of the increment's start (the same stress update as
 the increment itself) into a scratch array of their own, so the procedure's state is untouched.
 """
@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from fingersim.engine.fe.assembly import Assembler, Reference
+from fingersim.engine.fe.assembly import CompositeAssembler, Reference
 from fingersim.engine.fe.elements import element_type, nodal_average
 from fingersim.engine.fe.output import FEFrame, FEHistory, FEOutput, tensor_shear
 from fingersim.engine.fe.state import Increment, RunLog
@@ -47,12 +47,13 @@ class Recorder:
         self.model = model
         self.frame_times = sorted(float(x) for x in frame_times)
         self.names = list(model.sensors)
-        self._full = Assembler(mesh, model.material, thickness=model.thickness, formulation=model.formulation,
-                               reference=reference)
+        regions = model.material_regions()
+        self._full = CompositeAssembler(mesh, regions, thickness=model.thickness, formulation=model.formulation,
+                                        reference=reference)
         nodes = np.array([model.sensors[n] for n in self.names], dtype=np.int64)
         elems = np.flatnonzero(np.isin(mesh.elements, nodes).any(axis=1))
-        self._sub = Assembler(mesh, model.material, thickness=model.thickness, formulation=model.formulation,
-                              elements=elems, reference=self._full.reference)
+        self._sub = CompositeAssembler(mesh, regions, thickness=model.thickness, formulation=model.formulation,
+                                       elements=elems, reference=self._full.reference)
         self._scratch = self._full.new_state()  # written by the stress output, never read
         self._extrapolation = element_type(mesh.kind).extrapolation  # (nen, nq)
         # per sensor: the elements holding its node and its local index in each
@@ -67,7 +68,7 @@ class Recorder:
         return any(abs(t - tf) <= 1e-9 * max(1.0, tf) for tf in self.frame_times) or \
             (t == 0.0 and 0.0 in self.frame_times)
 
-    def _points(self, asm: Assembler, inc: Increment):
+    def _points(self, asm: CompositeAssembler, inc: Increment):
         """(LE, S) (ne, nq, 4) at the integration points of ``asm``'s elements (other rows NaN)."""
         if asm.viscous:
             return asm.output(inc.state.u, dt=inc.record.dt, state_old=inc.visc_old, state_new=self._scratch)

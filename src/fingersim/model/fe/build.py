@@ -5,7 +5,8 @@ Supports are kinds of held DOFs on named node sets (``[[boundary]]`` of the case
 (YSYMM); held DOFs are zero throughout the step. Without ``[[boundary]]`` the geometry's own
 supports apply (:data:`DEFAULT_SUPPORTS`; our choice where the artificial-skin paper is silent):
 the skin's base (y = 0) and the skin-bone interface are fixed (the bone is rigid and rests on
-the base) and, on the half section, the symmetry line x = 0 has u_x = 0. The supports must
+the base) and, on the half section, the symmetry line x = 0 has u_x = 0; the block's bottom is
+fixed (glued to a rigid table). The supports must
 leave no rigid-body motion: the held DOFs must fix the two translations and the rotation
 ``(u_x, u_y) = (-y, x)`` (the plate is frictionless and can be lifted clear, so it holds nothing).
 
@@ -19,10 +20,10 @@ import numpy as np
 from fingersim.case.fe import FECase
 from fingersim.errors import CaseError
 from fingersim.materials import drucker_stability, load_material
-from fingersim.model.fe.geometry import check_geometry, fingertip_mesh, node_set_names
+from fingersim.model.fe.geometry import check_geometry, node_set_names, parametric_mesh
 from fingersim.model.fe.io import read_mesh, with_sensors
 from fingersim.model.fe.mesh import Mesh
-from fingersim.model.fe.model import FEModel
+from fingersim.model.fe.model import FEModel, MaterialRegion
 
 
 # (node set, kind) of the supports used when a case gives no [[boundary]]; a set marked optional
@@ -30,6 +31,7 @@ from fingersim.model.fe.model import FEModel
 DEFAULT_SUPPORTS = {
     "half": (("base", "fixed"), ("bone", "fixed"), ("symmetry", "roller_x")),
     "full": (("base", "fixed"), ("bone", "fixed")),
+    "block": (("bottom", "fixed"),),
 }
 OPTIONAL_DEFAULT_SETS = frozenset({"bone"})
 HELD = {"fixed": (True, True), "roller_x": (True, False), "roller_y": (False, True)}  # (u_x, u_y) held
@@ -40,8 +42,9 @@ def supports(case: FECase) -> tuple[tuple[str, str, str], ...]:
     ``[[boundary]]``, else the geometry's default (:data:`DEFAULT_SUPPORTS`)."""
     if case.boundary:
         return tuple((b.set, b.kind, f"boundary[{i}].set") for i, b in enumerate(case.boundary))
-    section = case.geometry.section if not case.geometry.mesh_file else "half"
-    return tuple((name, kind, "geometry.mesh_file") for name, kind in DEFAULT_SUPPORTS[section])
+    g = case.geometry
+    key = "half" if g.mesh_file else ("block" if g.variant == "block" else g.section)
+    return tuple((name, kind, "geometry.mesh_file") for name, kind in DEFAULT_SUPPORTS[key])
 
 
 def build_mesh(case: FECase) -> Mesh:
@@ -51,29 +54,93 @@ def build_mesh(case: FECase) -> Mesh:
         need = ["surface"] if case.boundary else ["base", "surface", "symmetry"]
         mesh = read_mesh(g.mesh_file, required_node_sets=tuple(need))
     else:
-        mesh = fingertip_mesh(g)
+        mesh = parametric_mesh(g)
     if case.output.sensors:
         mesh = with_sensors(mesh, {k: tuple(v) for k, v in case.output.sensors.items()})
     return mesh
 
 
 def build_material(case: FECase):
-    """The case's material law, refused if its Ogden part is not Drucker-stable."""
-    mat = load_material(case.material.name)
+    """The case's material law (``material.name``), refused if its Ogden part is not Drucker-stable."""
+    return _law(case.material.name, "material.name")
+
+
+def _law(name: str, field: str, _cache: dict | None = None):
+    """The law of the material ``name`` (library name or file), Drucker-checked; a CaseError names
+    ``field``. ``_cache``: laws already loaded, by name."""
+    if _cache is not None and name in _cache:
+        return _cache[name]
+    try:
+        mat = load_material(name)
+    except CaseError as err:
+        if err.field != "material" or field == "material.name":
+            raise  # an error inside a material file names its own field
+        raise CaseError(field, name, err.allowed) from None
     base = getattr(mat, "instantaneous", mat)
     check = drucker_stability(np.asarray(base.mu), np.asarray(base.alpha))
     if not check.stable:
         where = ", ".join(f"{f.mode} at nominal strain {f.nominal_strain:.3g}" for f in check.failures[:3])
-        raise CaseError("material.name", case.material.name, f"Drucker-unstable Ogden parameters ({where})")
+        raise CaseError(field, name, f"Drucker-unstable Ogden parameters ({where})")
+    if _cache is not None:
+        _cache[name] = mat
     return mat
 
 
+def _layer_materials(case: FECase) -> list[tuple[str, str, str]]:
+    """(element set, material name, the field naming it) of each layer, surface first."""
+    g = case.geometry
+    return [(set_name, layer.material or case.material.name,
+             f"geometry.layers[{i}].material" if layer.material else "material.name")
+            for i, (set_name, layer) in enumerate(zip(g.layer_names(), g.layers))]
+
+
+def build_regions(case: FECase, mesh: Mesh) -> tuple[MaterialRegion, ...]:
+    """The laws per element set: one per layer (``geometry.layers``), one per listed element
+    region of a mesh file (``material.regions``, which must cover every element, each once), or
+    none (one law, ``material.name``, everywhere). Raises CaseError naming the field."""
+    cache: dict = {}
+    if case.geometry.layers:
+        return tuple(MaterialRegion(name, np.asarray(mesh.element_sets[name], dtype=np.int64),
+                                    _law(mat, field, cache), mat) for name, mat, field in _layer_materials(case))
+    regions = case.material.regions
+    if not regions:
+        return ()
+    sets = mesh.element_sets
+    owner = np.full(mesh.n_elem, -1, dtype=np.int64)
+    out = []
+    for k, (name, mat) in enumerate(regions.items()):
+        if name not in sets:
+            raise CaseError("material.regions", name, f"an element region of the mesh file: "
+                            f"{', '.join(sorted(sets)) or 'none (it has no named 2D regions)'}")
+        ids = np.unique(np.asarray(sets[name], dtype=np.int64))
+        taken = owner[ids] >= 0
+        if taken.any():
+            other = list(regions)[int(owner[ids[taken][0]])]
+            raise CaseError(f"material.regions.{name}", mat, f"regions that do not overlap: {int(taken.sum())} of "
+                            f"its elements are in region {other!r} too")
+        owner[ids] = k
+        out.append(MaterialRegion(name, ids, _law(mat, f"material.regions.{name}", cache), mat))
+    if np.any(owner < 0):
+        rest = [n for n in sets if n not in regions]
+        raise CaseError("material.regions", f"{int((owner < 0).sum())} elements in none of {sorted(regions)}",
+                        f"regions covering every element (the file's other regions: {', '.join(rest) or 'none'})")
+    return tuple(out)
+
+
 def check_case(case: FECase) -> None:
-    """What can be checked of an FE case without meshing it: the material exists and is
+    """What can be checked of an FE case without meshing it: the materials exist and are
     Drucker-stable, the parametric geometry can be meshed (:func:`~fingersim.model.fe.geometry.check_geometry`)
     and its supports name node sets it has (a mesh file is checked when it is read). Raises
     CaseError naming the field."""
     build_material(case)
+    if case.material.regions and not case.geometry.mesh_file:
+        raise CaseError("material.regions", sorted(case.material.regions), "for a mesh file (geometry.mesh_file); "
+                        "a parametric geometry takes its materials from geometry.layers")
+    cache: dict = {}
+    for _, mat, field in _layer_materials(case):
+        _law(mat, field, cache)
+    for name, mat in case.material.regions.items():
+        _law(mat, f"material.regions.{name}", cache)
     if not case.geometry.mesh_file:
         check_geometry(case.geometry)
         names = node_set_names(case.geometry)
@@ -124,9 +191,16 @@ def held_dofs(mesh: Mesh, case: FECase) -> tuple[np.ndarray, np.ndarray]:
 
 
 def build_fe_model(case: FECase, mesh: Mesh | None = None, material=None) -> FEModel:
-    """The FE model of a case (``mesh``, ``material``: given instead of built from the case)."""
+    """The FE model of a case (``mesh``: given instead of built from the case; ``material``: one
+    law for every element instead of the case's materials)."""
     mesh = build_mesh(case) if mesh is None else mesh
-    material = build_material(case) if material is None else material
+    if material is None:
+        if case.material.regions and not case.geometry.mesh_file:
+            check_case(case)  # names the misplaced regions
+        regions = build_regions(case, mesh)
+        material = None if regions else build_material(case)
+    else:
+        regions = ()
     ns = mesh.node_sets
     if "surface" not in ns or len(ns["surface"]) == 0:
         raise CaseError("geometry.mesh_file", case.geometry.mesh_file, "the mesh needs a node set 'surface'")
@@ -142,4 +216,4 @@ def build_fe_model(case: FECase, mesh: Mesh | None = None, material=None) -> FEM
                    formulation=case.material.formulation, fixed=fixed, surface=surface, h0=h0,
                    control=p.control, amp_time=np.asarray(p.time, dtype=float),
                    amp_value=np.asarray(values, dtype=float), duration=case.procedure.duration,
-                   sensors=dict(mesh.sensors))
+                   sensors=dict(mesh.sensors), regions=regions)

@@ -160,8 +160,13 @@ def skin_area(g: Geometry) -> float:
     return (t * quarter_perimeter(a, b) + skin_side(g) * math.pi * t * t / 4.0) * _halves(g)
 
 
+BLOCK_NODE_SETS = ("bottom", "top", "left", "right", "surface")
+
+
 def node_set_names(g: Geometry) -> tuple[str, ...]:
     """The node sets of the parametric mesh of ``g`` (known without meshing it)."""
+    if g.variant == "block":
+        return BLOCK_NODE_SETS
     names = ("base", "bone", "surface")
     return names + ("symmetry",) if g.section == "half" else names
 
@@ -192,6 +197,8 @@ def check_geometry(g: Geometry) -> None:
     """
     if not isinstance(g, Geometry):
         raise CaseError("geometry", type(g).__name__, "a fingersim.case.fe.Geometry section")
+    if g.variant == "block":
+        return _check_block(g)
     lo, hi = DIMENSION_RANGE
     for name in SECTION_DIMENSIONS:
         v = getattr(g, name)
@@ -238,6 +245,40 @@ def check_geometry(g: Geometry) -> None:
         hint = "" if field in ("refinement", "n_through") else "; check the units"
         raise CaseError(f"geometry.{field}", _value(g, field),
                         f"a mesh of at most {MAX_ELEMENTS} elements (this one: about {n:.3g}){hint}")
+
+
+def _check_block(g: Geometry) -> None:
+    """:func:`check_geometry` of the block: its width and height within :data:`DIMENSION_RANGE`,
+    the element size ``element_size / refinement`` finite, positive and at most the width and
+    the height, at most :data:`MAX_ELEMENTS` elements."""
+    lo, hi = DIMENSION_RANGE
+    for name in ("block_width", "block_height"):
+        v = getattr(g, name)
+        if not (math.isfinite(v) and lo <= v <= hi):
+            raise CaseError(f"geometry.{name}", _m(v), f"a dimension within {lo * 1e3:g} mm .. {hi * 1e2:g} cm; "
+                                                       "check the units")
+    h = g.element_size / g.refinement
+    field = "refinement" if "refinement" in _changed(g) and "element_size" not in _changed(g) else "element_size"
+    if not (math.isfinite(h) and h > 0.0):
+        raise CaseError(f"geometry.{field}", _value(g, field), f"needs element_size / refinement finite and > 0 "
+                                                                f"(here {h:g} m)")
+    limit = min(g.block_width, g.block_height)
+    if h > limit:
+        raise CaseError(f"geometry.{field}", _value(g, field), f"needs element_size / refinement = {h:g} m at most "
+                        f"{limit:g} m, the block's width and height (one element across each)")
+    n = g.block_width / h * g.block_height / h * (2 if g.element == "CPE6" else 1)
+    if n <= MAX_ELEMENTS:
+        nx, ny = block_divisions(g)
+        n = nx * sum(ny) * (2 if g.element == "CPE6" else 1)
+    if n > MAX_ELEMENTS:
+        raise CaseError(f"geometry.{field}", _value(g, field),
+                        f"a mesh of at most {MAX_ELEMENTS} elements (this one: about {n:.3g}); check the units")
+
+
+def block_divisions(g: Geometry) -> tuple[int, tuple[int, ...]]:
+    """Elements across the block (nx) and through each layer, from the top down (sizes checked)."""
+    h = g.element_size / g.refinement
+    return max(1, round(g.block_width / h)), tuple(max(1, round(t / h)) for t in g.layer_thicknesses())
 
 
 @lru_cache(maxsize=1)
@@ -293,13 +334,21 @@ def _n_elements(g: Geometry, lay: "ArcLayout") -> int:
 
 
 def arc_layout(g: Geometry) -> "ArcLayout":
-    """Element layout along the arc and through the thickness of the mesh of ``g``."""
+    """Element layout along the arc and through the thickness of the fingertip mesh of ``g``."""
     check_geometry(g)
+    if g.variant == "block":
+        raise CaseError("geometry.variant", g.variant, "a fingertip (uniform_skin, fixed_outer): the block has "
+                        "no arc (block_divisions)")
     return _layout_for(g, g.refinement)
 
 
 def mesh_dof(g: Geometry) -> int:
-    """Degrees of freedom (2 per node) of the mesh :func:`fingertip_mesh` makes of ``g`` (exact, no gmsh)."""
+    """Degrees of freedom (2 per node) of the mesh :func:`parametric_mesh` makes of ``g`` (exact, no gmsh)."""
+    if g.variant == "block":
+        check_geometry(g)
+        nx, ny = block_divisions(g)
+        n = (2 * nx + 1) * (2 * sum(ny) + 1) - (nx * sum(ny) if g.element == "CPE8" else 0)
+        return 2 * n
     return _dof(g, arc_layout(g))
 
 
@@ -373,6 +422,7 @@ class ArcLayout:
     n_through: int
     h_contact: float  # uniform size under the contact [m]
     growth: float  # ratio of consecutive sizes in the graded zone (1: none)
+    n_layers: tuple[int, ...] = ()  # elements through each layer, from the surface inwards (sum: n_through)
 
     @property
     def n_arc(self) -> int:
@@ -426,12 +476,13 @@ def _layout_for(p: Geometry, rho: float) -> ArcLayout:
     """The layout of ``p`` with the refinement ``rho`` (``p`` checked by the caller)."""
     a, b = ellipse_axes(p)
     return _layout(a, b, p.skin_thickness, skin_side(p), p.contact_size, p.far_size, p.n_through,
-                   p.refine_width, float(rho))
+                   p.refine_width, float(rho), p.layer_thicknesses())
 
 
 @lru_cache(maxsize=256)
 def _layout(a: float, b: float, t: float, side: float, contact_size: float, far_size: float,
-            n_through: int | None, refine_width: float, rho: float) -> ArcLayout:
+            n_through: int | None, refine_width: float, rho: float,
+            layers: tuple[float, ...] | None = None) -> ArcLayout:
     theta_tab, s_tab, psi_tab = _arc_table(a, b, t, side)
     length = s_tab[-1]
     h0 = contact_size / rho
@@ -440,6 +491,11 @@ def _layout(a: float, b: float, t: float, side: float, contact_size: float, far_
         n_t = max(1, round(t / h0))
     else:
         n_t = max(1, round(n_through * rho))
+    if layers is None or len(layers) <= 1:
+        n_layers = (n_t,)
+    else:  # the through-thickness size of the single skin, in every layer (at least one element each)
+        n_layers = tuple(max(1, round(tk * n_t / t)) for tk in layers)
+        n_t = sum(n_layers)
     w = min(refine_width, length)
     if length - w < 0.5 * h0:  # a sliver of graded zone: mesh it all at the contact size
         w = length
@@ -463,7 +519,8 @@ def _layout(a: float, b: float, t: float, side: float, contact_size: float, far_
                 start = k - 1
         if k1 > start:
             blocks.append((start, k1, ratio))
-    return ArcLayout(s=s, theta=theta, blocks=tuple(blocks), n_through=n_t, h_contact=h_u, growth=growth)
+    return ArcLayout(s=s, theta=theta, blocks=tuple(blocks), n_through=n_t, h_contact=h_u, growth=growth,
+                     n_layers=n_layers)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -556,24 +613,39 @@ def gmsh_session(model_name: str):
                     gmsh.model.setCurrent(previous_model)
 
 
-def _build_geometry(gmsh, p: Geometry, lay: ArcLayout, per_radian: float):
-    """Blocks of the strip in the built-in kernel; returns the tags and the offset splines."""
-    geo = gmsh.model.geo
-    a, b = ellipse_axes(p)
+def _depths(p: Geometry) -> list[float]:
+    """Offsets d [m] from the exact ellipse of the skin's curves, from the bone to the surface:
+    the bone, the layer interfaces, the surface (two, without layers)."""
     t = p.skin_thickness
     side = skin_side(p)
     d_in, d_out = (0.0, t) if side > 0 else (-t, 0.0)
-    exact_is_inner = side > 0
+    depths = [d_out]
+    for tk in p.layer_thicknesses()[:-1]:  # from the surface inwards
+        depths.append(depths[-1] - tk)
+    depths.append(d_in)
+    return depths[::-1]
+
+
+def _build_geometry(gmsh, p: Geometry, lay: ArcLayout, per_radian: float):
+    """Blocks of the strip in the built-in kernel, cut by the layer interfaces.
+
+    Returns ``curves`` (one list per depth of :func:`_depths`, bone first, one curve per block),
+    ``radial`` (per block boundary, one line per layer, from the bone outwards), ``surfaces``
+    (per block, one per layer, from the bone outwards) and the offset splines
+    (tag, theta0, theta1, d)."""
+    geo = gmsh.model.geo
+    a, b = ellipse_axes(p)
+    depths = _depths(p)
+    levels = len(depths)
+    exact_level = 0 if skin_side(p) > 0 else levels - 1
     th_b = lay.theta[[blk[0] for blk in lay.blocks] + [lay.blocks[-1][1]]]
-    inner_xy = _ellipse_points(a, b, th_b, d_in)
-    outer_xy = _ellipse_points(a, b, th_b, d_out)
-    # exact corners on the axes (no round-off off x = 0 or y = 0)
-    inner_xy[0, 0] = outer_xy[0, 0] = 0.0
-    inner_xy[-1, 1] = outer_xy[-1, 1] = 0.0
-    pin = [geo.addPoint(x, y, 0.0) for x, y in inner_xy]
-    pout = [geo.addPoint(x, y, 0.0) for x, y in outer_xy]
+    xy = [_ellipse_points(a, b, th_b, d) for d in depths]
+    for q in xy:  # exact corners on the axes (no round-off off x = 0 or y = 0)
+        q[0, 0] = 0.0
+        q[-1, 1] = 0.0
+    pts = [[geo.addPoint(x, y, 0.0) for x, y in q] for q in xy]
     center = geo.addPoint(0.0, 0.0, 0.0)
-    exact_pts = pin if exact_is_inner else pout
+    exact_pts = pts[exact_level]
     if a >= b:
         major = exact_pts[-1]  # (A, 0)
     else:
@@ -584,7 +656,7 @@ def _build_geometry(gmsh, p: Geometry, lay: ArcLayout, per_radian: float):
             return geo.addCircleArc(p0, center, p1)
         return geo.addEllipseArc(p0, center, major, p1)
 
-    splines = []  # (curve tag, theta0, theta1)
+    splines = []  # (curve tag, theta0, theta1, d)
 
     def offset_spline(th0, th1, d, p0, p1):
         n = max(4, math.ceil(abs(th1 - th0) * per_radian))
@@ -592,38 +664,41 @@ def _build_geometry(gmsh, p: Geometry, lay: ArcLayout, per_radian: float):
         xy = _ellipse_points(a, b, th[1:-1], d)
         mid = [geo.addPoint(x, y, 0.0) for x, y in xy]
         tag = geo.addSpline([p0, *mid, p1])
-        splines.append((tag, th0, th1))
+        splines.append((tag, th0, th1, d))
         return tag
 
-    inner, outer, radial = [], [], []
+    curves = [[] for _ in range(levels)]
+    radial = []
     for j in range(len(th_b)):
-        radial.append(geo.addLine(pin[j], pout[j]))
+        radial.append([geo.addLine(pts[k][j], pts[k + 1][j]) for k in range(levels - 1)])
     for j in range(len(th_b) - 1):
-        if exact_is_inner:
-            inner.append(exact_arc(pin[j], pin[j + 1]))
-            outer.append(offset_spline(th_b[j], th_b[j + 1], d_out, pout[j], pout[j + 1]))
-        else:
-            inner.append(offset_spline(th_b[j], th_b[j + 1], d_in, pin[j], pin[j + 1]))
-            outer.append(exact_arc(pout[j], pout[j + 1]))
+        for k in range(levels):
+            if k == exact_level:
+                curves[k].append(exact_arc(pts[k][j], pts[k][j + 1]))
+            else:
+                curves[k].append(offset_spline(th_b[j], th_b[j + 1], depths[k], pts[k][j], pts[k][j + 1]))
     surfaces = []
     for j in range(len(th_b) - 1):
-        loop = geo.addCurveLoop([inner[j], radial[j + 1], -outer[j], -radial[j]])
-        surfaces.append(geo.addPlaneSurface([loop]))
+        row = []
+        for k in range(levels - 1):
+            loop = geo.addCurveLoop([curves[k][j], radial[j + 1][k], -curves[k + 1][j], -radial[j][k]])
+            row.append(geo.addPlaneSurface([loop]))
+        surfaces.append(row)
     geo.synchronize()
-    return inner, outer, radial, surfaces, splines
+    return curves, radial, surfaces, splines
 
 
 def _offset_error(gmsh, p: Geometry, splines) -> float:
-    """Max distance [m] of the offset splines from the exact offset curve (sampled)."""
+    """Max distance [m] of the offset splines from the exact offset curves (sampled)."""
     a, b = ellipse_axes(p)
     worst = 0.0
-    for tag, th0, th1 in splines:
+    for tag, th0, th1, d in splines:
         lo, hi = gmsh.model.getParametrizationBounds(1, tag)
         u = np.linspace(lo[0], hi[0], 401)
         q = np.asarray(gmsh.model.getValue(1, tag, u)).reshape(-1, 3)[:, :2]
         guess = th0 + (u - lo[0]) / (hi[0] - lo[0]) * (th1 - th0)
         dist = ellipse_distance(q, a, b, guess)
-        worst = max(worst, float(np.max(np.abs(dist - p.skin_thickness))))
+        worst = max(worst, float(np.max(np.abs(dist - abs(d)))))
     return worst
 
 
@@ -645,7 +720,7 @@ def fingertip_mesh(geometry: Geometry | None = None) -> Mesh:
     with gmsh_session("fingersim_fingertip") as gmsh:
         per_radian = 40.0  # spline points per radian of ellipse parameter (doubled until accurate)
         for _attempt in range(6):
-            inner, outer, radial, surfaces, splines = _build_geometry(gmsh, p, lay, per_radian)
+            curves, radial, surfaces, splines = _build_geometry(gmsh, p, lay, per_radian)
             err = _offset_error(gmsh, p, splines)
             if err <= tol:
                 break
@@ -657,30 +732,36 @@ def fingertip_mesh(geometry: Geometry | None = None) -> Mesh:
             raise SimulationError(f"offset spline error {err:.3g} m above {tol:.3g} m")
         mesh_ = gmsh.model.mesh
         for j, (k0, k1, ratio) in enumerate(lay.blocks):
-            # both arcs run from the symmetry line to the base: sizes grow by `ratio` along them
-            mesh_.setTransfiniteCurve(inner[j], k1 - k0 + 1, "Progression", ratio)
-            mesh_.setTransfiniteCurve(outer[j], k1 - k0 + 1, "Progression", ratio)
-        for tag in radial:
-            mesh_.setTransfiniteCurve(tag, lay.n_through + 1)
-        for tag in surfaces:
-            mesh_.setTransfiniteSurface(tag, "AlternateLeft")
-            if p.element == "CPE8":
-                mesh_.setRecombine(2, tag)
+            # the arcs run from the symmetry line to the base: sizes grow by `ratio` along them
+            for level in curves:
+                mesh_.setTransfiniteCurve(level[j], k1 - k0 + 1, "Progression", ratio)
+        through = lay.n_layers[::-1]  # elements through each layer, from the bone outwards
+        for segments in radial:
+            for tag, n in zip(segments, through):
+                mesh_.setTransfiniteCurve(tag, n + 1)
+        for row in surfaces:
+            for tag in row:
+                mesh_.setTransfiniteSurface(tag, "AlternateLeft")
+                if p.element == "CPE8":
+                    mesh_.setRecombine(2, tag)
         groups = {
-            (1, "bone"): inner, (1, "surface"): outer, (1, "symmetry"): [radial[0]],
-            (1, "base"): [radial[-1]], (2, "skin"): surfaces,
+            (1, "bone"): curves[0], (1, "surface"): curves[-1], (1, "symmetry"): radial[0],
+            (1, "base"): radial[-1], (2, "skin"): [tag for row in surfaces for tag in row],
         }
         group_tags = {key: gmsh.model.addPhysicalGroup(key[0], tags, name=key[1]) for key, tags in groups.items()}
         mesh_.generate(2)
         node_tags, coords, _ = mesh_.getNodes()
         xy_all = np.asarray(coords).reshape(-1, 3)[:, :2]
         etype = GMSH_QUAD8 if p.element == "CPE8" else GMSH_TRI6
-        conn = []
-        for s in surfaces:
-            types, _, enodes = mesh_.getElements(2, s)
-            if list(types) != [etype]:
-                raise SimulationError(f"gmsh made element types {list(types)} on surface {s}, expected [{etype}]")
-            conn.append(np.asarray(enodes[0], dtype=np.int64))
+        conn, layer_of = [], []  # connectivity per surface; the layer of its elements (0: the surface's)
+        n_layers = len(lay.n_layers)
+        for row in surfaces:
+            for k, s in enumerate(row):
+                types, _, enodes = mesh_.getElements(2, s)
+                if list(types) != [etype]:
+                    raise SimulationError(f"gmsh made element types {list(types)} on surface {s}, expected [{etype}]")
+                conn.append(np.asarray(enodes[0], dtype=np.int64))
+                layer_of.append(np.full(len(enodes[0]) // (8 if p.element == "CPE8" else 6), n_layers - 1 - k))
         sets_tags = {
             key[1]: np.asarray(mesh_.getNodesForPhysicalGroup(1, tag)[0], dtype=np.int64)
             for key, tag in group_tags.items() if key[0] == 1
@@ -703,7 +784,9 @@ def fingertip_mesh(geometry: Geometry | None = None) -> Mesh:
     new_of_old[perm] = np.arange(len(perm))
     elements = new_of_old[elements]
     nodes = xy_all[used][perm]
-    elements = elements[np.argsort(elements.min(axis=1), kind="stable")]
+    order = np.argsort(elements.min(axis=1), kind="stable")
+    elements = elements[order]
+    layer = np.concatenate(layer_of)[order]
     elements = orient_counterclockwise(nodes, elements, p.element)
 
     def to_new(tags):
@@ -720,7 +803,9 @@ def fingertip_mesh(geometry: Geometry | None = None) -> Mesh:
         nodes=nodes,
         elements=elements,
         kind=p.element,
-        element_sets={"skin": np.arange(len(elements), dtype=np.int64)},
+        element_sets={"skin": np.arange(len(elements), dtype=np.int64),
+                      **({name: np.flatnonzero(layer == k) for k, name in enumerate(p.layer_names())}
+                         if p.layers else {})},
         node_sets=node_sets,
         sensors={"surface": surface_node, "above_bone": above_bone_node},
         info={
@@ -728,6 +813,7 @@ def fingertip_mesh(geometry: Geometry | None = None) -> Mesh:
             "geometry": p.model_dump(),
             "n_arc": lay.n_arc,
             "n_through": lay.n_through,
+            "n_through_layers": lay.n_layers,  # elements through each layer, from the surface inwards
             "n_blocks": len(lay.blocks),
             "contact_element_size": lay.h_contact,  # [m] on the outer surface
             "growth_ratio": lay.growth,
@@ -959,6 +1045,27 @@ def _chain_order(faces: np.ndarray) -> np.ndarray:
     return np.array(order)
 
 
+def _grid_elements(kind: str, nx: int, ny: int) -> np.ndarray:
+    """Connectivity (ne, nen) of nx x ny quadratic elements on the (2 nx + 1) x (2 ny + 1) node grid
+    numbered ``i * (2 ny + 1) + j`` (CPE6: each quad split along its diagonal), row by row in x."""
+    gy = 2 * ny + 1
+
+    def n(i, j):
+        return i * gy + j
+
+    els = []
+    for i in range(nx):
+        for j in range(ny):
+            a, b = 2 * i, 2 * j
+            if kind == "CPE8":
+                els.append([n(a, b), n(a + 2, b), n(a + 2, b + 2), n(a, b + 2),
+                            n(a + 1, b), n(a + 2, b + 1), n(a + 1, b + 2), n(a, b + 1)])
+            else:
+                els.append([n(a, b), n(a + 2, b), n(a + 2, b + 2), n(a + 1, b), n(a + 2, b + 1), n(a + 1, b + 1)])
+                els.append([n(a, b), n(a + 2, b + 2), n(a, b + 2), n(a + 1, b + 1), n(a + 1, b + 2), n(a, b + 1)])
+    return np.array(els, dtype=np.int64)
+
+
 def rectangle_mesh(kind: str, nx: int, ny: int, lx: float = 2e-3, ly: float = 1e-3, distort: float = 0.0,
                    seed: int = 0) -> Mesh:
     """A structured nx x ny mesh of the rectangle [0, lx] x [0, ly] [m] (CPE8, or CPE6 splitting each
@@ -982,21 +1089,7 @@ def rectangle_mesh(kind: str, nx: int, ny: int, lx: float = 2e-3, ly: float = 1e
         P[::2, 1::2] = 0.5 * (P[::2, :-1:2] + P[::2, 2::2])
         P[1::2, 1::2] = 0.25 * (P[:-1:2, :-1:2] + P[2::2, :-1:2] + P[:-1:2, 2::2] + P[2::2, 2::2])
         P[inner & ~corner] += 0.2 * d[inner & ~corner]
-
-    def n(i, j):
-        return i * gy + j
-
-    els = []
-    for i in range(nx):
-        for j in range(ny):
-            a, b = 2 * i, 2 * j
-            if kind == "CPE8":
-                els.append([n(a, b), n(a + 2, b), n(a + 2, b + 2), n(a, b + 2),
-                            n(a + 1, b), n(a + 2, b + 1), n(a + 1, b + 2), n(a, b + 1)])
-            else:
-                els.append([n(a, b), n(a + 2, b), n(a + 2, b + 2), n(a + 1, b), n(a + 2, b + 1), n(a + 1, b + 1)])
-                els.append([n(a, b), n(a + 2, b + 2), n(a, b + 2), n(a + 1, b + 1), n(a + 1, b + 2), n(a, b + 1)])
-    els = np.array(els, dtype=np.int64)
+    els = _grid_elements(kind, nx, ny)
     used = np.unique(els)
     remap = np.full(gx * gy, -1, dtype=np.int64)
     remap[used] = np.arange(len(used))
@@ -1006,3 +1099,68 @@ def rectangle_mesh(kind: str, nx: int, ny: int, lx: float = 2e-3, ly: float = 1e
     return Mesh(nodes=P.reshape(-1, 2)[used], elements=remap[els], kind=kind,
                 element_sets={"all": np.arange(len(els), dtype=np.int64)}, node_sets=sets,
                 info={"rectangle": (nx, ny, lx, ly, distort, seed)})
+
+
+def block_mesh(geometry: Geometry) -> Mesh:
+    """The structured mesh of the block ``[0, block_width] x [0, block_height]`` [m] of a case.
+
+    ``nx = round(block_width / h)`` elements across and ``round(t_k / h)`` (at least one) through
+    each layer k, ``h = element_size / refinement``; the element rows of a layer are uniform and
+    its interfaces are node lines (the mesh conforms to the layers). Node sets ``bottom`` (y = 0),
+    ``top`` (y = block_height), ``left`` (x = 0), ``right`` (x = block_width) and ``surface`` (the
+    top: the plate's contact candidates); element set ``block`` (all) and, with layers, one set
+    per layer (:meth:`~fingersim.case.fe.Geometry.layer_names`, the top layer first); sensors
+    ``surface`` (the top node nearest x = block_width / 2) and ``centre`` (the node nearest the
+    block's centre).
+    """
+    g = geometry
+    check_geometry(g)
+    kind = g.element
+    w, height = g.block_width, g.block_height
+    nx, per_layer = block_divisions(g)
+    thick = g.layer_thicknesses()
+    # corner rows from the bottom up: the layers from the bottom (the last one) to the top
+    ys, layer_of_row = [0.0], []
+    for k in range(len(thick) - 1, -1, -1):
+        n = per_layer[k]
+        y0 = ys[-1]
+        ys.extend(y0 + thick[k] * np.arange(1, n + 1) / n)
+        layer_of_row.extend([k] * n)
+    ys = np.asarray(ys)
+    ys[-1] = height
+    ny = len(ys) - 1
+    xs = np.linspace(0.0, w, nx + 1)
+    xg = np.empty(2 * nx + 1)
+    xg[::2], xg[1::2] = xs, 0.5 * (xs[:-1] + xs[1:])
+    yg = np.empty(2 * ny + 1)
+    yg[::2], yg[1::2] = ys, 0.5 * (ys[:-1] + ys[1:])
+    gx, gy = len(xg), len(yg)
+    I, J = np.meshgrid(np.arange(gx), np.arange(gy), indexing="ij")
+    P = np.column_stack([xg[I.ravel()], yg[J.ravel()]])
+    els = _grid_elements(kind, nx, ny)
+    used = np.unique(els)
+    remap = np.full(gx * gy, -1, dtype=np.int64)
+    remap[used] = np.arange(len(used))
+    Ii, Jj = I.ravel()[used], J.ravel()[used]
+    nodes = P[used]
+    per_quad = 2 if kind == "CPE6" else 1
+    row = np.tile(np.repeat(np.arange(ny), per_quad), nx)  # the element row of each element (as _grid_elements)
+    layer = np.asarray(layer_of_row)[row]
+    top = np.flatnonzero(Jj == gy - 1)
+    node_sets = {"bottom": np.flatnonzero(Jj == 0), "top": top, "left": np.flatnonzero(Ii == 0),
+                 "right": np.flatnonzero(Ii == gx - 1), "surface": top.copy()}
+    element_sets = {"block": np.arange(len(els), dtype=np.int64)}
+    if g.layers:
+        element_sets.update({name: np.flatnonzero(layer == k) for k, name in enumerate(g.layer_names())})
+    surface = int(top[np.argmin(np.abs(nodes[top, 0] - 0.5 * w))])
+    centre = int(np.argmin(np.hypot(nodes[:, 0] - 0.5 * w, nodes[:, 1] - 0.5 * height)))
+    return Mesh(nodes=nodes, elements=remap[els], kind=kind, element_sets=element_sets, node_sets=node_sets,
+                sensors={"surface": surface, "centre": centre},
+                info={"source": "fingersim.model.fe.geometry.block_mesh", "geometry": g.model_dump(),
+                      "n_across": nx, "n_through_layers": per_layer, "area": w * height})
+
+
+def parametric_mesh(geometry: Geometry) -> Mesh:
+    """The mesh of a parametric geometry: the block (:func:`block_mesh`) or the fingertip
+    (:func:`fingertip_mesh`)."""
+    return block_mesh(geometry) if geometry.variant == "block" else fingertip_mesh(geometry)

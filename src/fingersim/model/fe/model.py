@@ -1,4 +1,8 @@
-r"""The immutable FE model of one run: mesh, material law, supports, plate and load protocol.
+r"""The immutable FE model of one run: mesh, material laws, supports, plate and load protocol.
+
+Materials: one law on every element (``material``), or one law per element set
+(``regions``: :class:`MaterialRegion`, a partition of the elements: layers, a mesh file's
+regions); :meth:`FEModel.material_regions` gives either as regions.
 
 The plate is rigid, flat and frictionless, at height ``h0 + d(t)`` (``d`` its U2 [m], negative
 = down; ``h0`` the highest contact candidate at t = 0). Its amplitude is piecewise linear::
@@ -25,11 +29,21 @@ CONTROL_MODES = {FORCE_CONTROL: "force", DISP_CONTROL: "displacement", RELEASED:
 
 
 @dataclass(frozen=True)
+class MaterialRegion:
+    """One material law on an element set."""
+
+    name: str  # the element set (a layer, a mesh file's region; "all" for a model of one material)
+    elements: np.ndarray  # (k,) int sorted element indices
+    material: Ogden | Prony
+    source: str = ""  # the material as the case names it (library name or file)
+
+
+@dataclass(frozen=True)
 class FEModel:
-    """Everything constant in a run: mesh, material law, boundary conditions, plate, protocol."""
+    """Everything constant in a run: mesh, material laws, boundary conditions, plate, protocol."""
 
     mesh: Mesh
-    material: Ogden | Prony
+    material: Ogden | Prony | None  # the law of every element; None when ``regions`` give them
     thickness: float  # [m] out-of-plane
     formulation: str  # "standard" | "fbar" (see fingersim.engine.fe.assembly)
     fixed: np.ndarray  # (k,) int DOFs held at zero (base, bone, symmetry x)
@@ -40,6 +54,22 @@ class FEModel:
     amp_value: np.ndarray  # (p,) [N] (force control) or [m] (displacement control)
     duration: float  # [s] step time
     sensors: dict[str, int]  # name -> node index
+    regions: tuple[MaterialRegion, ...] = ()  # a law per element set, a partition of the elements
+
+    def __post_init__(self):
+        if self.regions and self.mesh is not None:
+            count = np.zeros(self.mesh.n_elem, dtype=np.int64)
+            for r in self.regions:
+                np.add.at(count, np.asarray(r.elements, dtype=np.int64), 1)
+            if not np.all(count == 1):
+                bad = int(np.flatnonzero(count != 1)[0])
+                raise ValueError(f"regions: element {bad} is in {int(count[bad])} regions (each element in one)")
+
+    def material_regions(self) -> tuple[MaterialRegion, ...]:
+        """The laws per element set: ``regions``, or one region "all" of ``material``."""
+        if self.regions:
+            return self.regions
+        return (MaterialRegion("all", np.arange(self.mesh.n_elem, dtype=np.int64), self.material),)
 
     def plate_target(self, t: float) -> float:
         """The amplitude at ``t`` [s]: plate force [N] or plate U2 [m]."""
