@@ -352,3 +352,64 @@ def test_validation():
         a.assemble(np.zeros(a.n_dof), state_old=st)
     with pytest.raises(ValueError):
         a.strain_energy(np.zeros(a.n_dof))
+
+
+class _Region:
+    def __init__(self, material, elements):
+        self.material, self.elements = material, np.asarray(elements, dtype=np.int64)
+
+
+@pytest.mark.parametrize("parallel", [False, True])
+def test_a_composite_of_one_is_the_single_assembler_bit_for_bit(parallel):
+    mesh = rect_mesh("CPE8", 3, 3, distort=0.2)
+    u = deformed(mesh)
+    ref = Assembler(mesh, PRONY, thickness=T, formulation="fbar", parallel=parallel)
+    one = asm.CompositeAssembler(mesh, [_Region(PRONY, np.arange(mesh.n_elem))], thickness=T, formulation="fbar",
+                                 parallel=parallel)
+    assert len(one.parts) == 1 and one.parts[0].elements.size == mesh.n_elem and one.viscous
+    so = history(ref)
+    sn0, sn1 = ref.new_state(), one.new_state()
+    assert sn1.shape == sn0.shape
+    r0 = ref.assemble(u, dt=0.1, state_old=so, state_new=sn0)
+    r1 = one.assemble(u, dt=0.1, state_old=so, state_new=sn1)
+    assert np.array_equal(r0.f_int, r1.f_int) and np.array_equal(r0.data, r1.data) and np.array_equal(sn0, sn1)
+    for x, y in zip(ref.output(u, dt=0.1, state_old=so), one.output(u, dt=0.1, state_old=so)):
+        assert np.array_equal(x, y)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_composite_sums_its_materials_on_one_pattern(kind):
+    mesh = rect_mesh(kind, 3, 3, distort=0.2)
+    u = deformed(mesh)
+    half = np.arange(mesh.n_elem) % 2 == 0
+    # the same law on two halves: the whole, to round-off (only the order of the sums differs)
+    ref = Assembler(mesh, PRONY, thickness=T, formulation="fbar")
+    so = history(ref)
+    two = asm.CompositeAssembler(mesh, [_Region(PRONY, np.flatnonzero(half)), _Region(PRONY, np.flatnonzero(~half))],
+                                 thickness=T, formulation="fbar")
+    assert len(two.parts) == 2 and two.parts[1].reference is two.parts[0].reference
+    r0 = ref.assemble(u, dt=0.1, state_old=so, state_new=ref.new_state())
+    sn = two.new_state()
+    r2 = two.assemble(u, dt=0.1, state_old=so, state_new=sn)
+    np.testing.assert_allclose(r2.f_int, r0.f_int, rtol=0, atol=1e-14 * np.abs(r0.f_int).max())
+    np.testing.assert_allclose(r2.data, r0.data, rtol=0, atol=1e-14 * np.abs(r0.data).max())
+    assert r2.ok and r2.n_bad == 0
+    le0, s0 = ref.output(u, dt=0.1, state_old=so)
+    le2, s2 = two.output(u, dt=0.1, state_old=so)
+    assert np.array_equal(le0, le2) and np.array_equal(s0, s2)
+    # an elastic and a viscoelastic law: each part is its own assembler's, the history is the Prony's
+    mixed = asm.CompositeAssembler(mesh, [_Region(OGDEN, np.flatnonzero(half)), _Region(PRONY, np.flatnonzero(~half))],
+                                   thickness=T, formulation="fbar")
+    e_part = Assembler(mesh, OGDEN, thickness=T, formulation="fbar", elements=np.flatnonzero(half))
+    v_part = Assembler(mesh, PRONY, thickness=T, formulation="fbar", elements=np.flatnonzero(~half))
+    sn = mixed.new_state()
+    assert sn.shape == so.shape
+    rm = mixed.assemble(u, dt=0.1, state_old=so, state_new=sn)
+    sn_v = v_part.new_state()
+    expect_f = e_part.assemble(u).f_int + v_part.assemble(u, dt=0.1, state_old=so, state_new=sn_v).f_int
+    np.testing.assert_allclose(rm.f_int, expect_f, rtol=0, atol=1e-14 * np.abs(expect_f).max())
+    assert np.array_equal(sn[~half], sn_v[~half]) and not sn[half].any()  # elastic rows untouched
+    # a subset keeps each part's share of it
+    sub = asm.CompositeAssembler(mesh, [_Region(OGDEN, np.flatnonzero(half)), _Region(PRONY, np.flatnonzero(~half))],
+                                 thickness=T, formulation="fbar", elements=[0, 2], reference=mixed.reference)
+    assert len(sub.parts) == 1 and not sub.viscous and np.array_equal(sub.elements, [0, 2])
