@@ -50,6 +50,16 @@ recombined, second-order incomplete = serendipity) or triangles (``CPE6``) of th
 Nodes are renumbered compactly by reverse Cuthill-McKee; every element is counter-clockwise
 (Abaqus ordering, see :mod:`fingersim.model.fe.mesh`).
 
+Full section, layers, block
+---------------------------
+``section = "full"``: the half mesh and its exact mirror image ``(x, y) -> (-x, y)``, joined on
+the symmetry line (:func:`mirrored`). ``layers`` (from the surface inwards, thicknesses ``t_k``):
+the strip is cut by the interface curves ``E + d_k n`` (exact offsets of the ellipse, as the
+surface; splines within ``OFFSET_TOLERANCE * t`` like it), each layer meshed with about
+``t_k n_through / t`` elements through it (at least one), the same arc layout on every curve, so
+the mesh conforms to the interfaces; each layer is an element set. ``variant = "block"``
+(:func:`block_mesh`): a structured mesh of the rectangle with uniform rows per layer.
+
 Element geometry
 ----------------
 The isoparametric map ``x(xi) = sum_a N_a(xi) x_a``; ``det J = det(dx/dxi)`` at the Gauss points
