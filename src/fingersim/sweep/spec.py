@@ -289,12 +289,13 @@ def _deep_check(case: BaseModel, cache: dict) -> None:
     """What ``fingersim validate`` checks beyond the schema: node references and contact nodes
     on the plane (lumped), the material exists and is Drucker-stable and the geometry can be
     meshed (FE). Cached across a sweep's points on what the checks read (the network, the
-    contact, the loaded nodes; the material and the geometry), so that a sweep over load
+    contact, the loaded nodes; the material, the geometry and the supports), so that a sweep over load
     magnitudes builds its model once (:func:`fingersim.api.check`)."""
     if isinstance(case, LumpedCase):
         key = (case.model.model_dump_json(), case.contact.model_dump_json(), repr([ld.node for ld in case.loads]))
     else:
-        key = case.material.model_dump_json() + case.geometry.model_dump_json()
+        key = case.material.model_dump_json() + case.geometry.model_dump_json() + \
+            repr([b.model_dump_json() for b in case.boundary])
     if key not in cache:
         check(case)
         cache[key] = True
