@@ -1,4 +1,4 @@
-"""Case schema of the FE fingertip: geometry, material, plate, procedure, output, recovery.
+"""Case schema of the FE fingertip: geometry, material, plate, procedure, output, recovery, indenter.
 
 Every dimensional value carries its unit in the file; after validation every field holds SI
 floats. Defaults reproduce the creep-recovery protocol of Cabibihan, Abu Basha & Sadasivuni
@@ -13,8 +13,9 @@ protocol's.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
-from typing import Literal, Sequence
+from typing import Annotated, Literal, Sequence, Union
 
 from pydantic import Field, field_validator, model_validator
 
@@ -154,6 +155,212 @@ class Recovery(Section):
     fraction: Real = Field(0.1, gt=0, lt=1, description="recovered when |LE22| < fraction x reference")
 
 
+# ---------------------------------------------------------------------------------------------
+# the rigid indenter: its shape, its side, its friction, its motion
+# ---------------------------------------------------------------------------------------------
+
+INDENTER_SHAPES = ("flat", "cylinder", "wedge", "braille", "grating", "profile")
+ODD_PERIODS_RTOL = 1e-9  # [-] a grating extent within this of an odd number of wavelengths is one
+
+
+class IndenterAxis(Section):
+    """One axis of the indenter's rigid motion: ``[indenter.normal]`` (along y, U2) or
+    ``[indenter.tangential]`` (along x, U1) of its reference point, driven by a piecewise-linear
+    table of the force on it or of its displacement (exactly one of the two)."""
+
+    control: Literal["force", "displacement"] = Field(..., description="what the table drives")
+    time: list[Time] = Field(..., description="amplitude breakpoints [s]")
+    force: list[Quantity("force")] | None = Field(
+        None, description="normal: pressing force towards the finger [N] (>= 0); tangential: force on the "
+        "indenter along +x [N] (force control)")
+    displacement: list[Length] | None = Field(
+        None, description="U2 (normal) or U1 (tangential) of the reference point [m] (displacement control)")
+
+    @model_validator(mode="after")
+    def _table(self):
+        if len(self.time) < 2:
+            raise field_error(("time",), self.time, "the amplitude needs at least two points")
+        if self.time[0] != 0.0:
+            raise field_error(("time", 0), self.time[0], "the amplitude must start at time 0 s")
+        for i, (a, b) in enumerate(zip(self.time, self.time[1:])):
+            if not b > a:
+                raise field_error(("time", i + 1), b, "amplitude times must increase strictly")
+        other = "displacement" if self.control == "force" else "force"
+        if getattr(self, other) is not None:
+            raise field_error((other,), getattr(self, other), f"control = {self.control!r} takes a {self.control} "
+                              f"table only: one axis is driven by a force or by a displacement, not both")
+        values = getattr(self, self.control)
+        if values is None:
+            raise field_error((self.control,), None, f"control = {self.control!r} needs a {self.control} table")
+        if len(values) != len(self.time):
+            raise field_error((self.control,), values, f"{len(values)} values for {len(self.time)} times")
+        return self
+
+    @property
+    def amplitude(self) -> list[float]:
+        """The controlled table: force [N] or displacement [m], per ``time``."""
+        return list(getattr(self, self.control))
+
+
+PRESS = {"control": "force", "time": PROTOCOL_TIMES, "force": PROTOCOL_FORCE}
+
+
+class _IndenterShape(Section):
+    shape: Text = Field(..., description="flat | cylinder | wedge | braille | grating | profile")
+
+
+class _Indenter(_IndenterShape):
+    """What every indenter has: its side, its place, its friction and its motion."""
+
+    side: Literal["below", "above"] = Field(
+        "below", description="below: the object is under its surface (the finger comes from above); "
+        "above: mirrored, an object pressed down onto the finger (as the plate)")
+    position: tuple[Length, Length] | None = Field(
+        None, description="the reference point (x, y) [m] at zero displacement; default: just touching the "
+        "skin, at the x of its lowest (side below) or highest (side above) point")
+    mu: Real = Field(0.0, ge=0, description="Coulomb friction coefficient [-] (at p0 if n != 1)")
+    p0: Quantity("pressure", gt=0) | None = Field(
+        None, description="reference pressure [Pa] of the law mu(p) = mu (p/p0)^(n-1)")
+    n: Real = Field(1.0, gt=0, le=10, description="exponent of mu(p) = mu (p/p0)^(n-1) [-]; 1: constant mu")
+    normal: IndenterAxis = Field(default_factory=lambda: dict(PRESS),
+                                 description="motion along y; default: the plate's 10 N press")
+    tangential: IndenterAxis | None = Field(None, description="motion along x; default: held at U1 = 0")
+
+    @model_validator(mode="after")
+    def _friction_and_motion(self):
+        if self.n != 1.0 and self.p0 is None:
+            raise field_error(("p0",), None, f"the law mu (p/p0)^(n-1) with n = {self.n:g} needs its reference "
+                              "pressure p0, e.g. \"10 kPa\"")
+        if self.normal.control == "force":
+            if any(f < 0.0 for f in self.normal.force):
+                i = next(i for i, f in enumerate(self.normal.force) if f < 0.0)
+                raise field_error(("normal", "force", i), self.normal.force[i],
+                                  "a pressing force towards the finger: must be >= 0 N")
+            if not any(f > 0.0 for f in self.normal.force):
+                raise field_error(("normal", "force"), self.normal.force, "zero throughout: the indenter never presses")
+        return self
+
+
+class _Cylinder(_IndenterShape):
+    """A circle of radius R, its apex (the point nearest the finger) at the reference point."""
+
+    radius: Quantity("length", gt=0) = Field(..., description="R [m]")
+
+
+class _Wedge(_IndenterShape):
+    """Two flanks of included angle alpha, tangent to a tip circle of radius r (C1), the apex of
+    the tip at the reference point, symmetric about the y axis."""
+
+    angle: Quantity("angle", gt=0) = Field(..., description="included angle alpha [rad], below 180 deg")
+    tip_radius: Quantity("length", gt=0) = Field(..., description="r [m]")
+
+    @field_validator("angle")
+    @classmethod
+    def _below_flat(cls, v: float) -> float:
+        if not v < math.pi:
+            raise ValueError("must be below 180 deg (3.14159 rad): 180 deg is a flat")
+        return v
+
+
+class _Braille(_IndenterShape):
+    """A row of dots on the flat y = 0, centred on x = 0: circular caps of height h and base width
+    b (the chord where the cap's circle meets the flat), each joined to the flat by a fillet of
+    radius r_f (C1). Defaults: US Library of Congress, Specification 800."""
+
+    dot_height: Quantity("length", gt=0) = Field("0.48 mm", description="h [m]")
+    base_diameter: Quantity("length", gt=0) = Field("1.44 mm", description="b [m]")
+    pitch: Quantity("length", gt=0) = Field("2.34 mm", description="centre-to-centre dot spacing [m]")
+    dots: Integer = Field(3, ge=1, le=1000, description="number of dots [-]")
+    fillet_radius: Quantity("length", gt=0) = Field("0.1 mm", description="r_f [m], cap-to-flat fillet")
+
+    @model_validator(mode="after")
+    def _dots_fit(self):
+        h, b, r = self.dot_height, self.base_diameter, self.fillet_radius
+        if self.dots > 1 and b > self.pitch:
+            raise field_error(("base_diameter",), b, f"wider than the pitch ({self.pitch:g} m): the dots would overlap")
+        if h > b / 2:
+            raise field_error(("dot_height",), h, f"a cap is at most a half-disc: must be <= base_diameter / 2 "
+                              f"= {b / 2:g} m")
+        footprint = 2.0 * math.sqrt((b / 2) ** 2 + 2.0 * r * h)  # [m] where the fillets meet the flat
+        if self.dots > 1 and footprint > self.pitch:
+            raise field_error(("fillet_radius",), r, f"the fillets of neighbouring dots overlap (each dot with its "
+                              f"fillets is {footprint:g} m wide, the pitch {self.pitch:g} m)")
+        return self
+
+
+class _Grating(_IndenterShape):
+    """The sinusoid y = A cos(2 pi x / lambda) over |x| <= extent / 2 (a crest at the reference
+    point), the flat y = -A beyond: the extent is an odd number of wavelengths, so that the
+    grating starts and ends at a trough, where it meets the flat with zero slope (C1)."""
+
+    wavelength: Quantity("length", gt=0) = Field(..., description="lambda [m]")
+    amplitude: Quantity("length", gt=0) = Field(..., description="A [m] (crest to mean line)")
+    extent: Quantity("length", gt=0) = Field(..., description="length of the grating [m], an odd number of "
+                                             "wavelengths")
+
+    @model_validator(mode="after")
+    def _ends_at_troughs(self):
+        m = self.extent / self.wavelength
+        k = max(0, round((m - 1.0) / 2.0))
+        if abs(m - (2 * k + 1)) > ODD_PERIODS_RTOL * m:
+            lo = max(0, math.floor((m - 1.0) / 2.0))
+            near = sorted({(2 * j + 1) * self.wavelength for j in (lo, lo + 1)})
+            raise field_error(("extent",), self.extent, "must be an odd number of wavelengths, so that the grating "
+                              f"ends at troughs: e.g. {' or '.join(f'{v:g} m' for v in near)}")
+        return self
+
+
+class _Profile(_IndenterShape):
+    """Tabulated surface points (x_i, y_i) in the indenter's frame, x strictly increasing,
+    interpolated by a monotone piecewise-cubic Hermite curve (PCHIP, C1), continued beyond the
+    table along its end tangents."""
+
+    x: list[Length] = Field(..., min_length=2, description="x_i [m], strictly increasing")
+    y: list[Length] = Field(..., min_length=2, description="y_i [m]")
+
+    @model_validator(mode="after")
+    def _function_of_x(self):
+        if len(self.y) != len(self.x):
+            raise field_error(("y",), self.y, f"{len(self.y)} values for {len(self.x)} x values")
+        for i, (a, b) in enumerate(zip(self.x, self.x[1:])):
+            if not b > a:
+                raise field_error(("x", i + 1), b, f"x must increase strictly (the surface must be a function "
+                                  f"of x): x[{i}] = {a:g} m")
+        return self
+
+
+class FlatIndenter(_Indenter):
+    """A rigid plane, the line y = 0 through the reference point."""
+
+    shape: Literal["flat"]
+
+
+class CylinderIndenter(_Indenter, _Cylinder):
+    shape: Literal["cylinder"]
+
+
+class WedgeIndenter(_Indenter, _Wedge):
+    shape: Literal["wedge"]
+
+
+class BrailleIndenter(_Indenter, _Braille):
+    shape: Literal["braille"]
+
+
+class GratingIndenter(_Indenter, _Grating):
+    shape: Literal["grating"]
+
+
+class ProfileIndenter(_Indenter, _Profile):
+    shape: Literal["profile"]
+
+
+Indenter = Annotated[Union[FlatIndenter, CylinderIndenter, WedgeIndenter, BrailleIndenter, GratingIndenter,
+                           ProfileIndenter], Field(discriminator="shape")]
+"""``[indenter]``: a rigid analytic object pressed onto the skin (one section per shape, chosen by
+``shape``); its geometry is built by :func:`fingersim.model.fe.indenters.indenter_from_case`."""
+
+
 class FECase(Section):
     """An FE fingertip case file."""
 
@@ -166,6 +373,8 @@ class FECase(Section):
     procedure: Procedure = Field(default_factory=Procedure)
     output: Output = Field(default_factory=Output)
     recovery: Recovery = Field(default_factory=Recovery)
+    indenter: Indenter | None = Field(
+        None, description="a rigid shaped object instead of the plate (not yet driven by the engine)")
 
     def release_time(self) -> float | None:
         """[s] when the load is back to zero: ``recovery.t_release``, else read off the load table

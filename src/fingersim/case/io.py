@@ -11,7 +11,7 @@ from pydantic import BaseModel, ValidationError
 
 from fingersim.case.fe import FECase
 from fingersim.case.lumped import LumpedCase
-from fingersim.case.section import validation_error
+from fingersim.case.section import union_tags, validation_error
 from fingersim.case.toml import read_toml
 from fingersim.errors import CaseError
 
@@ -32,7 +32,7 @@ def parse_case(data: dict[str, Any], source: str = "<dict>") -> BaseModel:
     try:
         return ENGINES[engine].model_validate(data)
     except ValidationError as err:
-        raise validation_error(err) from None
+        raise validation_error(err, tags=union_tags(ENGINES[engine])) from None
 
 
 def check_case_document(doc: dict[str, Any], path: str) -> None:

@@ -8,7 +8,8 @@ Either way ``mu = -1`` is refused, as it is in a file.
 """
 from __future__ import annotations
 
-from typing import Any, Mapping
+from functools import lru_cache
+from typing import Annotated, Any, Mapping, get_args, get_origin
 
 from pydantic import BaseModel, ConfigDict, ValidationError
 from pydantic_core import InitErrorDetails, PydanticCustomError
@@ -69,6 +70,43 @@ def validation_error(err: ValidationError, prefix: str = "", where: str = "<case
     return CaseError(field, value, msg)
 
 
+@lru_cache(maxsize=None)
+def union_tags(schema: type[BaseModel]) -> frozenset:
+    """The tags of every discriminated union in a schema (``"ogden"``, ``"cylinder"``): in an
+    error's location pydantic puts the member's tag, which is no key of the file."""
+    return frozenset(_tags_in(schema, set()))
+
+
+def _tags_in(annotation: Any, seen: set) -> set:
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        if annotation in seen:
+            return set()
+        seen.add(annotation)
+        out: set = set()
+        for info in annotation.model_fields.values():
+            out |= _members_tags(info.annotation, info.discriminator) | _tags_in(info.annotation, seen)
+        return out
+    out = set()
+    if get_origin(annotation) is Annotated:
+        base, *meta = get_args(annotation)
+        for m in meta:
+            out |= _members_tags(base, getattr(m, "discriminator", None))
+    for arg in get_args(annotation):
+        out |= _tags_in(arg, seen)
+    return out
+
+
+def _members_tags(union: Any, discriminator: Any) -> set:
+    if not isinstance(discriminator, str):
+        return set()
+    out = set()
+    for member in get_args(union):
+        info = getattr(member, "model_fields", {}).get(discriminator)
+        if info is not None:
+            out |= {a for a in get_args(info.annotation) if isinstance(a, str)}
+    return out
+
+
 def field_error(loc: tuple, value: Any, message: str) -> ValidationError:
     """An error of the field at ``loc`` (e.g. ``("integrator", "dt")``), to raise from a
     validator of the whole file: a cross-field rule blames the field the user should change."""
@@ -97,7 +135,7 @@ class Section(BaseModel):
         try:
             return type(self).model_validate(doc)
         except ValidationError as err:
-            raise validation_error(err) from None
+            raise validation_error(err, tags=union_tags(type(self))) from None
 
     def model_copy(self, *, update: Mapping[str, Any] | None = None, deep: bool = False):
         """pydantic's copy, but an ``update`` is validated (plain numbers for quantities in SI)."""
@@ -108,4 +146,4 @@ class Section(BaseModel):
         try:
             return type(self).model_validate(data, context=SI)
         except ValidationError as err:
-            raise validation_error(err) from None
+            raise validation_error(err, tags=union_tags(type(self))) from None
