@@ -90,6 +90,18 @@ def test_every_shipped_case_round_trips_through_a_case_file(name):
     assert case_hash(parse_case(tomllib.loads(text))) == case_hash(case)
 
 
+def test_a_case_with_an_indenter_round_trips_through_a_case_file(fe):
+    raw = to_document(fe)
+    raw["indenter"] = {"shape": "braille", "dots": 2, "side": "above", "position": ["0 mm", "12 mm"], "mu": 0.6,
+                       "p0": "20 kPa", "n": 0.85,
+                       "normal": {"control": "displacement", "time": ["0 s", "1 s"], "displacement": ["0 mm", "-1 mm"]},
+                       "tangential": {"control": "force", "time": ["0 s", "1 s"], "force": ["0 N", "-0.3 N"]}}
+    case = parse_case(raw)
+    again = parse_case(copy.deepcopy(to_document(case)))
+    assert again == case and case_hash(again) == case_hash(case) != case_hash(fe)
+    assert case_hash(parse_case(tomllib.loads(dumps(to_document(case))))) == case_hash(case)
+
+
 def test_set_value_changes_one_field_only(lumped):
     raw = to_document(lumped)
     set_value(raw, ("loads", 0, "fx"), "2 N")

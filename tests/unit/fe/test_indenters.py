@@ -86,25 +86,25 @@ def surface_points(name: str, x: np.ndarray, ind=None) -> np.ndarray:
     return np.column_stack((x, ind.height(x)))
 
 
-def along(name: str, n: int, seed: int = 0, margin: float = 1e-6) -> np.ndarray:
+def along(name: str, n: int, draw: int = 0, margin: float = 1e-6) -> np.ndarray:
     """n own-frame x [m] over the interesting part of the surface, at least ``margin`` [m] from
     every joint (a finite-difference stencil there sees the jump of the curvature)."""
     span = {"cylinder": 0.9 * R_CYL, "wedge": 2e-3, "braille": 4e-3, "grating": 3.5e-3, "profile": 4e-3}.get(name, 3e-3)
-    x = np.random.default_rng(seed).uniform(-span, span, 4 * n)
+    x = np.random.default_rng(draw).uniform(-span, span, 4 * n)
     j = joints(name)
     if len(j):
         x = x[np.min(np.abs(x[:, None] - j[None, :]), axis=1) > margin]
     return x[:n]
 
 
-def near(name: str, n: int, seed: int = 0):
+def near(name: str, n: int, draw: int = 0):
     """Points (n, 2) [m] within 0.2 x the smallest radius of curvature (and 0.3 mm) of the
     surface, on both sides, away from the joints: (points, their surface points, offsets)."""
     ind = make(name)
-    x = along(name, n, seed)
+    x = along(name, n, draw)
     c = ind.closest(surface_points(name, x, ind))
     reach = min(0.2 * radius_min(name), 0.3e-3)
-    off = np.random.default_rng(seed + 1).uniform(-reach, reach, len(x))
+    off = np.random.default_rng(draw + 1).uniform(-reach, reach, len(x))
     return c.point + off[:, None] * c.normal, c.point, off
 
 
@@ -295,7 +295,7 @@ def test_the_normal_is_the_gradient_of_the_gap(name):
 def test_the_linearisation_derivatives_of_s_and_of_the_normal(name):
     """ds/dX = t / (1 + kappa g) and dn/dX = kappa / (1 + kappa g) t t^T (module docstring)."""
     ind = make(name)
-    X, _, _ = near(name, 150, seed=7)
+    X, _, _ = near(name, 150, draw=7)
     c = ind.closest(X)
     factor = 1.0 / (1.0 + c.curvature * c.g)
     np.testing.assert_allclose(_fd(lambda Z: ind.closest(Z).s, X, FD_STEP), factor[:, None] * c.tangent,

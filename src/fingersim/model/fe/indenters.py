@@ -529,53 +529,42 @@ class Profile(_Graph):
 
         pchip = PchipInterpolator(xk, yk)
         self.x, self.y = xk, yk
-        self._c = np.array(pchip.c)  # (4, m-1): h = c0 t^3 + c1 t^2 + c2 t + c3, t = x - x_i
-        self._slope = (float(pchip(xk[0], 1)), float(pchip(xk[-1], 1)))  # [-] end tangents
-        # arc length at the knots from x_0, then shifted to s(0) = 0
-        lengths = self._piece_arc(np.arange(len(xk) - 1), xk[1:] - xk[:-1])
-        self._S = np.concatenate(([0.0], np.cumsum(lengths)))  # (m,) [m]
+        m0, m1 = float(pchip(xk[0], 1)), float(pchip(xk[-1], 1))  # [-] end tangents
+        # pieces: 0 the line before x_0, 1..m-1 the cubics, m the line after x_{m-1}; piece k
+        # is h = c0 t^3 + c1 t^2 + c2 t + c3 with t = x - base_k
+        self._coef = np.vstack(([0.0, 0.0, m0, yk[0]], np.array(pchip.c).T, [0.0, 0.0, m1, yk[-1]]))  # (m+1, 4)
+        self._base = np.concatenate(([xk[0]], xk[:-1], [xk[-1]]))  # (m+1,) [m]
+        # arc length at each piece's base, from x_0; then shifted to s(0) = 0
+        lengths = self._piece_arc(np.arange(1, len(xk)), np.diff(xk))
+        S = np.concatenate(([0.0], np.cumsum(lengths)))  # (m,) [m] at the knots
+        self._S = np.concatenate(([0.0], S[:-1], [S[-1]]))  # (m+1,) [m]
         self._S -= self._arc(np.zeros(1))[0]
 
     def _piece(self, x):
-        i = np.clip(np.searchsorted(self.x, x, side="right") - 1, 0, len(self.x) - 2)
-        return i, x - self.x[i]
+        i = np.searchsorted(self.x, x, side="right")
+        return i, x - self._base[i]
 
     def _h(self, x):
         i, t = self._piece(x)
-        c0, c1, c2, c3 = (self._c[r][i] for r in range(4))
-        h = ((c0 * t + c1) * t + c2) * t + c3
-        h1 = (3.0 * c0 * t + 2.0 * c1) * t + c2
-        h2 = 6.0 * c0 * t + 2.0 * c1
-        (x0, x1), (y0, y1), (m0, m1) = (self.x[0], self.x[-1]), (self.y[0], self.y[-1]), self._slope
-        left, right = x < x0, x > x1
-        h = np.where(left, y0 + m0 * (x - x0), np.where(right, y1 + m1 * (x - x1), h))
-        h1 = np.where(left, m0, np.where(right, m1, h1))
-        h2 = np.where(left | right, 0.0, h2)
-        return h, h1, h2
+        c = self._coef[i]  # (..., 4)
+        c0, c1, c2, c3 = c[..., 0], c[..., 1], c[..., 2], c[..., 3]
+        return ((c0 * t + c1) * t + c2) * t + c3, (3.0 * c0 * t + 2.0 * c1) * t + c2, 6.0 * c0 * t + 2.0 * c1
 
     def height(self, x):
-        x = np.asarray(x, dtype=float)
-        i, t = self._piece(x)
-        c = self._c
-        h = ((c[0][i] * t + c[1][i]) * t + c[2][i]) * t + c[3][i]
-        (x0, x1), (y0, y1), (m0, m1) = (self.x[0], self.x[-1]), (self.y[0], self.y[-1]), self._slope
-        return np.where(x < x0, y0 + m0 * (x - x0), np.where(x > x1, y1 + m1 * (x - x1), h))
+        i, t = self._piece(np.asarray(x, dtype=float))
+        c = self._coef[i]
+        return ((c[..., 0] * t + c[..., 1]) * t + c[..., 2]) * t + c[..., 3]
 
     def _piece_arc(self, i: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """Arc length [m] along piece i (n,) from its knot to the offset t (n,) [m] within it."""
+        """Arc length [m] along piece i (n,) from its base to the offset t (n,) [m] (signed)."""
         tq = 0.5 * t[:, None] * (_GL_X + 1.0)  # (n, 16) [m]
-        c0, c1, c2 = (self._c[r][i][:, None] for r in range(3))
-        h1 = (3.0 * c0 * tq + 2.0 * c1) * tq + c2
+        c = self._coef[i]
+        h1 = (3.0 * c[:, 0:1] * tq + 2.0 * c[:, 1:2]) * tq + c[:, 2:3]
         return 0.5 * t * (np.sqrt(1.0 + h1 * h1) @ _GL_W)
 
     def _arc(self, x):
-        x = np.asarray(x, dtype=float)
-        x0, x1 = self.x[0], self.x[-1]
-        i, t = self._piece(np.clip(x, x0, x1))
-        s = self._S[i] + self._piece_arc(i, t)
-        m0, m1 = self._slope
-        s = np.where(x < x0, self._S[0] + (x - x0) * math.hypot(1.0, m0), s)
-        return np.where(x > x1, self._S[-1] + (x - x1) * math.hypot(1.0, m1), s)
+        i, t = self._piece(np.asarray(x, dtype=float))
+        return self._S[i] + self._piece_arc(i, t)
 
 
 # ---------------------------------------------------------------------------------------------
