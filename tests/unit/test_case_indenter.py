@@ -215,3 +215,11 @@ def test_indenter_from_case_builds_the_shape_the_file_gives():
     assert w.closest(surface).g.min() == pytest.approx(0.0, abs=1e-15)
     with pytest.raises(ValueError, match="position"):
         indenter_from_case(fe_case(SHAPES["wedge"]).indenter)
+
+
+def test_a_key_named_like_a_shape_is_still_named_in_errors():
+    """The union's tag is left out of an error's field only right after ``indenter``: a sensor
+    called "cylinder" keeps its name."""
+    with pytest.raises(CaseError) as ei:
+        parse_case({"engine": "fe", "output": {"sensors": {"cylinder": ["1 mm", "2 N"]}}})
+    assert ei.value.field == "output.sensors.cylinder[1]"

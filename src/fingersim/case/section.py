@@ -21,14 +21,16 @@ from fingersim.errors import HIDDEN, CaseError
 
 def _loc(loc: tuple, tags: frozenset = frozenset()) -> str:
     parts: list[str] = []
+    key = None  # the last key kept
     for k, item in enumerate(loc):
         if isinstance(item, int):
             parts.append(f"[{item}]")
         elif "[" in item or item in ("str", "int", "float", "list", "tuple", "none", "bool") or \
-                (item in tags and k > 0):
+                (k > 0 and (item in tags or (key, item) in tags)):
             continue  # a union member tag, not a key
         else:
             parts.append(("." if parts else "") + item)
+            key = item
     return "".join(parts)
 
 
@@ -72,38 +74,39 @@ def validation_error(err: ValidationError, prefix: str = "", where: str = "<case
 
 @lru_cache(maxsize=None)
 def union_tags(schema: type[BaseModel]) -> frozenset:
-    """The tags of every discriminated union in a schema (``"ogden"``, ``"cylinder"``): in an
-    error's location pydantic puts the member's tag, which is no key of the file."""
-    return frozenset(_tags_in(schema, set()))
+    """(key, tag) of every discriminated union in a schema, ``("indenter", "cylinder")``: in an
+    error's location pydantic puts the member's tag after the union's key, and the tag is no key
+    of the file (a key of the same name elsewhere, a sensor called "flat", is kept)."""
+    return frozenset(_tags_in(schema, None, set()))
 
 
-def _tags_in(annotation: Any, seen: set) -> set:
+def _tags_in(annotation: Any, key: str | None, seen: set) -> set:
     if isinstance(annotation, type) and issubclass(annotation, BaseModel):
         if annotation in seen:
             return set()
         seen.add(annotation)
         out: set = set()
-        for info in annotation.model_fields.values():
-            out |= _members_tags(info.annotation, info.discriminator) | _tags_in(info.annotation, seen)
+        for name, info in annotation.model_fields.items():
+            out |= _members_tags(name, info.annotation, info.discriminator) | _tags_in(info.annotation, name, seen)
         return out
     out = set()
     if get_origin(annotation) is Annotated:
         base, *meta = get_args(annotation)
         for m in meta:
-            out |= _members_tags(base, getattr(m, "discriminator", None))
+            out |= _members_tags(key, base, getattr(m, "discriminator", None))
     for arg in get_args(annotation):
-        out |= _tags_in(arg, seen)
+        out |= _tags_in(arg, key, seen)
     return out
 
 
-def _members_tags(union: Any, discriminator: Any) -> set:
+def _members_tags(key: str | None, union: Any, discriminator: Any) -> set:
     if not isinstance(discriminator, str):
         return set()
     out = set()
     for member in get_args(union):
         info = getattr(member, "model_fields", {}).get(discriminator)
         if info is not None:
-            out |= {a for a in get_args(info.annotation) if isinstance(a, str)}
+            out |= {(key, a) for a in get_args(info.annotation) if isinstance(a, str)}
     return out
 
 

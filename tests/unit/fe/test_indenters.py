@@ -337,6 +337,9 @@ def test_side_above_is_the_mirror_image(name):
     np.testing.assert_allclose(above.tangent, -below.tangent * M, rtol=0, atol=1e-13)
     np.testing.assert_allclose(above.curvature, below.curvature, rtol=1e-12)
     np.testing.assert_allclose(above.s, -below.s, rtol=0, atol=16 * EPS * 1e-2)
+    x = np.linspace(-3e-3, 3e-3, 61)
+    np.testing.assert_allclose(make(name, "above", p * M).surface_height(x, u * M),
+                               -make(name, "below", p).surface_height(x, u), rtol=0, atol=16 * EPS * 1e-2)
     flat_above = Flat("above").closest(np.array([[0.0, -1e-3]]))
     np.testing.assert_array_equal(flat_above.normal, [[0.0, -1.0]])  # outward: down, to the finger
     np.testing.assert_array_equal(flat_above.tangent, [[-1.0, 0.0]])
@@ -354,6 +357,9 @@ def test_displacement_moves_the_surface_rigidly(name):
         np.testing.assert_allclose(b.point, a.point + u, rtol=0, atol=32 * EPS * 1e-2)
         np.testing.assert_allclose(b.normal, a.normal, rtol=0, atol=1e-12)
         np.testing.assert_allclose(b.s, a.s, rtol=0, atol=32 * EPS * 1e-2)
+        x = np.linspace(-3e-3, 3e-3, 61)
+        np.testing.assert_allclose(ind.surface_height(x + u[0], u), ind.surface_height(x) + u[1], rtol=0,
+                                   atol=32 * EPS * 1e-2)
         c = ind.placed(ind.position + u).closest(X + u)
         np.testing.assert_allclose(c.g, b.g, rtol=0, atol=32 * EPS * 1e-2)
 
