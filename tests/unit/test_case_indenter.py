@@ -77,7 +77,7 @@ def test_defaults_leave_the_plate_cases_alone_and_press_like_the_plate():
         case = fs.shipped_case(name)
         assert getattr(case, "indenter", None) is None
     ind = fe_case({"shape": "flat"}).indenter
-    assert (ind.side, ind.position, ind.mu, ind.p0, ind.n, ind.tangential) == ("below", None, 0.0, None, 1.0, None)
+    assert (ind.side, ind.position, ind.mu, ind.p0, ind.n, ind.tangential) == ("above", None, 0.0, None, 1.0, None)
     plate = parse_case({"engine": "fe"}).plate
     assert ind.normal.control == "force"
     assert ind.normal.time == plate.time and ind.normal.force == plate.force

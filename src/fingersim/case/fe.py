@@ -310,6 +310,9 @@ class IndenterAxis(Section):
         """The controlled table: force [N] or displacement [m], per ``time``."""
         return list(getattr(self, self.control))
 
+    def phases(self) -> Phases:
+        return phases(self.time, self.amplitude)
+
 
 PRESS = {"control": "force", "time": PROTOCOL_TIMES, "force": PROTOCOL_FORCE}
 
@@ -322,8 +325,9 @@ class _Indenter(_IndenterShape):
     """What every indenter has: its side, its place, its friction and its motion."""
 
     side: Literal["below", "above"] = Field(
-        "below", description="below: the object is under its surface (the finger comes from above); "
-        "above: mirrored, an object pressed down onto the finger (as the plate)")
+        "above", description="above (default): the object lies above its surface curve and is pressed down onto "
+        "the skin, whose outer surface faces +y in the fingertip and block meshes (as the plate); below: mirrored, "
+        "for a mesh whose contact surface faces -y")
     position: tuple[Length, Length] | None = Field(
         None, description="the reference point (x, y) [m] at zero displacement; default: just touching the "
         "skin, at the x of its lowest (side below) or highest (side above) point")
@@ -485,14 +489,26 @@ class FECase(Section):
     output: Output = Field(default_factory=Output)
     recovery: Recovery = Field(default_factory=Recovery)
     indenter: Indenter | None = Field(
-        None, description="a rigid shaped object instead of the plate (not yet driven by the engine)")
+        None, description="a rigid shaped object with Coulomb friction, instead of the plate")
+
+    @property
+    def normal_load(self) -> Plate | IndenterAxis:
+        """The table that presses: ``indenter.normal`` with an indenter, else the plate's."""
+        return self.indenter.normal if self.indenter is not None else self.plate
+
+    def load_times(self) -> list[float]:
+        """[s] the breakpoints of every load table (both indenter axes, or the plate's)."""
+        if self.indenter is None:
+            return list(self.plate.time)
+        tang = self.indenter.tangential
+        return sorted(set(self.indenter.normal.time) | set(tang.time if tang is not None else ()))
 
     def release_time(self) -> float | None:
         """[s] when the load is back to zero: ``recovery.t_release``, else read off the load table
         (None if the load is never released within the step)."""
         if self.recovery.t_release is not None:
             return self.recovery.t_release
-        t = self.plate.phases().t_release
+        t = self.normal_load.phases().t_release
         return t if t is not None and t <= self.procedure.duration else None
 
     def frame_times(self) -> list[float]:
@@ -501,7 +517,7 @@ class FECase(Section):
         if self.output.frames is not None:
             return list(self.output.frames)
         T = self.procedure.duration
-        times = {t for t in self.plate.time if 0.0 < t <= T} | {T}
+        times = {t for t in self.load_times() if 0.0 < t <= T} | {T}
         tr = self.release_time()
         if tr is not None and tr + FRAME_AFTER_RELEASE <= T:
             times.add(tr + FRAME_AFTER_RELEASE)
@@ -516,7 +532,7 @@ class FECase(Section):
                                   f"= {T:g} s")
         tr = self.recovery.t_release
         if tr is not None:
-            t0 = self.plate.phases().t_unload_start
+            t0 = self.normal_load.phases().t_unload_start
             if not t0 <= tr <= T * (1 + 1e-12):
                 raise field_error(("recovery", "t_release"), tr, f"must be within the step and not before the "
                                   f"unloading starts: {t0:g} s <= t_release <= procedure.duration = {T:g} s")

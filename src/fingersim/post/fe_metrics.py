@@ -142,7 +142,7 @@ def case_protocol(case: FECase) -> tuple[Protocol, bool]:
     displacement), the release from ``recovery.t_release`` or the table, the end of the step.
     A load never released within the step has no recovery to measure (``no_recovery``)."""
     T = case.procedure.duration
-    ph = case.plate.phases()
+    ph = case.normal_load.phases()
     tr = case.release_time()
     if tr is None:
         return Protocol(t_load_end=min(ph.t_load_end, T), t_unload_start=min(ph.t_unload_start, T),

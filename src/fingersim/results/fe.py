@@ -94,6 +94,8 @@ import meshio
 import numpy as np
 
 from fingersim.engine.fe.output import (
+    CONTACT_FIELDS,
+    CONTACT_SCALARS,
     CONTROL_CODES,
     I11,
     I12,
@@ -102,6 +104,7 @@ from fingersim.engine.fe.output import (
     LE_COMPONENTS,
     S_COMPONENTS,
     SENSOR_QUANTITIES,
+    ContactHistory,
     FEFrame,
     FEHistory,
 )
@@ -132,12 +135,17 @@ def history_columns(h: FEHistory) -> dict[str, np.ndarray]:
     cols["contact_force [N]"] = h.contact_force
     cols["contact_half_width [m]"] = h.contact_half_width
     cols[f"control_plate [{CONTROL_LABEL}]"] = h.plate_control
+    if h.contact is not None:
+        for k, unit in CONTACT_SCALARS.items():
+            cols[f"{CONTACT_COLUMNS.get(k, k)} [{unit}]"] = h.contact.scalars[k]
     cols["newton_iterations [-]"] = h.newton_iterations
     cols["cutbacks [-]"] = h.cutbacks
     return cols
 
 
 INT_COLUMNS = ("control_plate", "newton_iterations", "cutbacks")
+# the indenter's columns in history.csv, Abaqus names for the reference point's U and RF
+CONTACT_COLUMNS = {"U1": "U1_indenter", "U2": "U2_indenter", "RF1": "RF1_indenter", "RF2": "RF2_indenter"}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -352,6 +360,18 @@ class FEResult:
                         sg.attrs["y [m]"] = float(mesh.nodes[node, 1])
                     for k, unit in SENSOR_QUANTITIES.items():
                         ds(sg, k, q[k], unit)
+                if h.contact is not None:
+                    c = h.contact
+                    cg = f.create_group("contact")
+                    cg.attrs["CSTATUS_codes"] = "0 open, 1 stick, 2 slip"
+                    cg.attrs["layout"] = "fields are (time, surface node) arrays, nodes in surface order"
+                    ds(cg, "node", c.nodes, "-")
+                    for k in ("x", "y", "S"):
+                        ds(cg, k, getattr(c, k), "m")
+                    for k, unit in CONTACT_SCALARS.items():
+                        ds(cg, k, c.scalars[k], unit)
+                    for k, unit in CONTACT_FIELDS.items():
+                        ds(cg, k, c.fields[k], unit)
         return path
 
     def write_fields(self, out: Path) -> list[Path]:
@@ -388,11 +408,17 @@ def read_history(path: str | Path) -> tuple[FEHistory, dict]:
         # keep the file's sensor order
         order = [s.decode() if isinstance(s, bytes) else str(s) for s in f.attrs.get("sensor_names", [])]
         sensors = {k: sensors[k] for k in order if k in sensors} | sensors
+        contact = None
+        if "contact" in f:
+            cg = f["contact"]
+            contact = ContactHistory(nodes=cg["node"][()], x=cg["x"][()], y=cg["y"][()], S=cg["S"][()],
+                                     scalars={k: cg[k][()] for k in CONTACT_SCALARS},
+                                     fields={k: cg[k][()] for k in CONTACT_FIELDS})
         hist = FEHistory(
             t=f["time"][()], plate_U2=f["plate_U2"][()], plate_RF2=f["plate_RF2"][()],
             plate_control=f["plate_control"][()], contact_force=f["contact_force"][()],
             contact_half_width=f["contact_half_width"][()], sensors=sensors,
-            newton_iterations=f["newton_iterations"][()], cutbacks=f["cutbacks"][()],
+            newton_iterations=f["newton_iterations"][()], cutbacks=f["cutbacks"][()], contact=contact,
         )
     return hist, attrs
 

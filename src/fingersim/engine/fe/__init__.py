@@ -15,6 +15,9 @@ quasi-static viscous step.
   contact edge).
 * :mod:`fingersim.engine.fe.newton`: one increment: Newton on the reduced system with the
   active set updated along the iterations.
+* :mod:`fingersim.engine.fe.mortar`, :mod:`fingersim.engine.fe.friction`,
+  :mod:`fingersim.engine.fe.frictional`: a shaped rigid indenter with Coulomb friction (the
+  contact integrated over the surface faces, the local law, the semi-smooth Newton increment).
 * :mod:`fingersim.engine.fe.predictor`: where an increment starts (rate predictor, predicted
   contact zone).
 * :mod:`fingersim.engine.fe.procedure`: the increment loop (CETOL, cutbacks, breakpoints).
@@ -30,9 +33,10 @@ from typing import Callable
 
 import fingersim._jit  # noqa: F401  (numba cache keyed on the kernels' sources; before any @njit)
 from fingersim.case.fe import Procedure
+from fingersim.engine.fe.frictional import FrictionalSolver
 from fingersim.engine.fe.newton import Solver
 from fingersim.engine.fe.output import FEOutput
-from fingersim.engine.fe.procedure import run_procedure
+from fingersim.engine.fe.procedure import run_frictional_procedure, run_procedure
 from fingersim.engine.fe.record import Recorder
 from fingersim.errors import SimulationError
 from fingersim.model.fe.model import FEModel
@@ -51,16 +55,22 @@ def run(model: FEModel, procedure: Procedure, frame_times, *, progress: Callable
     ``wall_time``: the solver's set-up, the procedure and its recording [s].
     """
     t0 = _time.perf_counter()
-    solver = Solver(model, procedure, backend)
-    recorder = Recorder(model, frame_times, reference=solver.asm.reference)
+    if model.indenter is not None:
+        solver = FrictionalSolver(model, procedure)
+        recorder = Recorder(model, frame_times, reference=solver.asm.reference, contact=solver.contact)
+        step = run_frictional_procedure
+    else:
+        solver = Solver(model, procedure, backend)
+        recorder = Recorder(model, frame_times, reference=solver.asm.reference)
+        step = run_procedure
 
     def output(**status) -> FEOutput:
-        return recorder.output(solver.log, linear_solver=solver.solver.backend,
-                               factorizations=int(solver.solver.n_factorizations),
+        return recorder.output(solver.log, linear_solver=solver.linear_backend,
+                               factorizations=int(solver.n_factorizations),
                                wall_time=_time.perf_counter() - t0, **status)
 
     try:
-        run_procedure(solver, frame_times, on_increment=recorder.record, progress=progress)
+        step(solver, frame_times, on_increment=recorder.record, progress=progress)
     except SimulationError as err:
         err.partial = output(status="failed", message=str(err)) if recorder.n_rows else None
         raise

@@ -123,6 +123,14 @@ class Solver:
         self._quad = None  # [1/N] the last observed Newton rate C in r1 = C r0^2
         self.F_ref = (max(float(np.max(np.abs(model.amp_value))), 1e-12) if model.control == "force" else 1.0)
 
+    @property
+    def linear_backend(self) -> str:
+        return self.solver.backend
+
+    @property
+    def n_factorizations(self) -> int:
+        return int(self.solver.n_factorizations)
+
     def new_state(self) -> FEState:
         """The state at t = 0: undeformed, the plate touching the apex, nothing held."""
         m = self.model

@@ -125,6 +125,7 @@ class FEHistory:
     sensors: dict[str, dict[str, np.ndarray]]  # name -> {"U2": (n,) [m], "LE22": (n,) [-], "S22": (n,) [Pa]}
     newton_iterations: np.ndarray  # (n,) int per increment (0 in the t = 0 row)
     cutbacks: np.ndarray  # (n,) int per increment
+    contact: ContactHistory | None = None  # against a shaped indenter: its motion and the contact's state
 
     def __post_init__(self):
         t = np.asarray(self.t, dtype=float)
@@ -169,6 +170,8 @@ class FEHistory:
                 check_finite(f"history sensor {name} {k}", arr, None, what="row")
                 sensors[name][k] = arr
         self.sensors = sensors
+        if self.contact is not None and self.contact.n != n:
+            raise ValueError(f"history contact: {self.contact.n} rows, the history has {n}")
 
     @property
     def n(self) -> int:
@@ -181,6 +184,72 @@ class FEHistory:
         for sname, q in self.sensors.items():
             for k, arr in q.items():
                 check_finite(f"history sensor {sname} {k}", arr, None, what="row")
+        if self.contact is not None:
+            self.contact.check()
+
+
+CONTACT_SCALARS = {  # ContactHistory.scalars: name -> unit
+    "U1": "m", "U2": "m",  # the indenter's reference point (global axes)
+    "RF1": "N", "RF2": "N",  # the force of its drive on it (global axes)
+    "normal_force": "N",  # pressing towards the finger (>= 0)
+    "tangential_force": "N",  # RF1
+    "contact_width": "m",  # the reference surface length in contact (closed nodes' weights)
+    "stuck_width": "m",  # of it, stuck
+    "stick_ratio": "-",  # stuck / contact width (0 without contact)
+    "friction_dissipation": "J",  # since t = 0
+    "external_work": "J",  # of the drive on the indenter since t = 0 (trapezoidal in time)
+}
+CONTACT_FIELDS = {  # ContactHistory.fields: (n, m) per surface node and increment, Abaqus names
+    "CSTATUS": "0 open/1 stick/2 slip", "CPRESS": "Pa", "CSHEAR": "Pa", "CSLIP": "m", "COPEN": "m",
+}
+
+
+@dataclass
+class ContactHistory:
+    """The indenter and the contact surface, one row per history row.
+
+    ``nodes`` (m,) the surface nodes in order along the surface, ``x``, ``y`` (m,) [m] their
+    reference positions, ``S`` (m,) [m] the reference arc length along the surface (from its
+    first node); ``scalars`` (:data:`CONTACT_SCALARS`) (n,) each; ``fields``
+    (:data:`CONTACT_FIELDS`) (n, m) each: ``CSTATUS`` (open / stick / slip), ``CPRESS`` and
+    ``CSHEAR`` [Pa] (the multipliers over the node's reference area; CSHEAR along the object's
+    tangent, on the skin), ``CSLIP`` [m] accumulated slip, ``COPEN`` [m] the weighted gap."""
+
+    nodes: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    S: np.ndarray
+    scalars: dict[str, np.ndarray]
+    fields: dict[str, np.ndarray]
+
+    def __post_init__(self):
+        self.nodes = np.asarray(self.nodes, dtype=np.int64)
+        m = len(self.nodes)
+        for name in ("x", "y", "S"):
+            setattr(self, name, _float_array(f"contact {name}", getattr(self, name), (m,)))
+        if set(self.scalars) != set(CONTACT_SCALARS) or set(self.fields) != set(CONTACT_FIELDS):
+            raise ValueError(f"contact history: scalars {sorted(self.scalars)}, fields {sorted(self.fields)}; "
+                             f"expected {list(CONTACT_SCALARS)} and {list(CONTACT_FIELDS)}")
+        n = len(next(iter(self.scalars.values())))
+        self.scalars = {k: _float_array(f"contact {k}", self.scalars[k], (n,)) for k in CONTACT_SCALARS}
+        fields = {}
+        for k in CONTACT_FIELDS:
+            if k == "CSTATUS":
+                fields[k] = np.asarray(self.fields[k], dtype=np.int8).reshape(n, m)
+            else:
+                fields[k] = _float_array(f"contact {k}", self.fields[k], (n, m))
+        self.fields = fields
+        self.check()
+
+    @property
+    def n(self) -> int:
+        return len(self.scalars["U1"])
+
+    def check(self) -> None:
+        for k, arr in self.scalars.items():
+            check_finite(f"history contact {k}", arr, None, what="row")
+        for k, arr in self.fields.items():
+            check_finite(f"history contact {k}", arr, None, what="row")
 
 
 def tensor_shear(le_engineering: np.ndarray) -> np.ndarray:

@@ -142,3 +142,61 @@ def run_procedure(solver: Solver, frame_times, *, on_increment: Callable[[Increm
             dt = dt_try * max(1.0, grow) if dt_try >= dt * 0.999 else dt
         dt = float(np.clip(dt, s.min_increment, s.max_increment))
     return state
+
+
+def run_frictional_procedure(solver, frame_times, *, on_increment: Callable[[Increment], None] | None = None,
+                             progress: ProgressFn | None = None):
+    """The step of ``solver.model`` against its indenter
+    (:class:`~fingersim.engine.fe.frictional.FrictionalSolver`): the increments of
+    ``solver.procedure`` (CETOL, cutbacks by 4 on a Newton failure, landing on the tables'
+    breakpoints and ``frame_times`` [s]) as in :func:`run_procedure`, each one semi-smooth
+    Newton solve from the converged state. Returns the final state; raises SimulationError (the
+    time, the diagnosis, the last converged state kept) when Newton fails at the minimum increment."""
+    model = solver.model
+    s = solver.procedure
+    state = solver.new_state()
+    T = model.duration
+    breaks = sorted({float(x) for x in solver.drive.breakpoints() if 0 < x <= T}
+                    | {float(x) for x in frame_times if 0 < x <= T} | {T})
+    if on_increment is not None:
+        on_increment(Increment(state, state.visc, np.zeros(model.mesh.n_dof), solver.modes(0.0)[1],
+                               IncrementRecord(0.0, 0.0, 0, 0, 0, 0.0)))
+    dt = s.initial_increment
+    while state.t < T * (1 - 1e-12):
+        nxt = next(b for b in breaks if b > state.t * (1 + 1e-12) + 1e-15)
+        cutbacks = 0
+        while True:
+            dt_try = min(dt, nxt - state.t)
+            if nxt - state.t - dt_try < 1e-9 * dt_try or nxt - (state.t + dt_try) < 0.25 * s.min_increment:
+                dt_try = nxt - state.t
+            t_new = state.t + dt_try
+            try:
+                new, f, its = solver.increment(state, t_new, dt_try)
+                err = increment_error(solver.asm, state.visc, new.visc, dt_try)
+                if err > s.cetol and dt_try > s.min_increment * 1.0001:
+                    dt = max(s.min_increment, dt_try * max(0.25, 0.8 * math.sqrt(s.cetol / err)))
+                    cutbacks += 1
+                    continue
+                break
+            except NewtonFailure as why:
+                cutbacks += 1
+                if dt_try <= s.min_increment * 1.0001:
+                    msg = (f"Newton failed at t = {t_new:.6g} s with the minimum increment "
+                           f"{dt_try:.3g} s: {why}; the last converged state (t = {state.t:.6g} s) is kept")
+                    log.info(msg)
+                    raise SimulationError(msg, time=t_new) from None
+                dt = max(s.min_increment, 0.25 * dt_try)
+                log.info("cutback at t = %.6g s: %s; dt -> %.3g s", t_new, why, dt)
+        rec = IncrementRecord(t_new, dt_try, its, cutbacks, 1, err)
+        solver.log.increments.append(rec)
+        prev = state
+        state = new
+        if on_increment is not None:
+            on_increment(Increment(state, prev.visc, f, state.modes[1], rec))
+        if progress is not None:
+            progress(state.t, T)
+        grow = 1.5 if err <= 0 else min(1.5, 0.8 * math.sqrt(s.cetol / err))
+        if cutbacks == 0:
+            dt = dt_try * max(1.0, grow) if dt_try >= dt * 0.999 else dt
+        dt = float(np.clip(dt, s.min_increment, s.max_increment))
+    return state

@@ -25,7 +25,11 @@ import numpy as np
 
 from fingersim.engine.fe.assembly import CompositeAssembler, Reference
 from fingersim.engine.fe.elements import element_type, nodal_average
-from fingersim.engine.fe.output import FEFrame, FEHistory, FEOutput, tensor_shear
+from fingersim.engine.fe.frictional import SlideState
+from fingersim.engine.fe.friction import OPEN, STICK
+from fingersim.engine.fe.mortar import SegmentContact
+from fingersim.engine.fe.output import CONTACT_FIELDS, CONTACT_SCALARS, ContactHistory, FEFrame, FEHistory, \
+    FEOutput, tensor_shear
 from fingersim.engine.fe.state import Increment, RunLog
 from fingersim.errors import SimulationError
 from fingersim.model.fe.geometry import tributary_lengths
@@ -42,7 +46,8 @@ class Recorder:
     :meth:`output` at the end.
     """
 
-    def __init__(self, model: FEModel, frame_times, *, reference: Reference | None = None):
+    def __init__(self, model: FEModel, frame_times, *, reference: Reference | None = None,
+                 contact: SegmentContact | None = None):
         mesh = model.mesh
         self.model = model
         self.frame_times = sorted(float(x) for x in frame_times)
@@ -63,6 +68,10 @@ class Recorder:
         self._rows: dict[str, list] = {k: [] for k in ("t", "U2", "RF2", "mode", "hw", "it", "cb")}
         self._sens = {n: {"U2": [], "LE22": [], "S22": []} for n in self.names}
         self.frames: list[FEFrame] = []
+        self.contact = contact
+        if contact is not None:
+            self._c_order, self._c_S = surface_order(contact)
+            self._c_rows: dict[str, list] = {k: [] for k in (*CONTACT_SCALARS, *CONTACT_FIELDS)}
 
     def _is_frame(self, t: float) -> bool:
         return any(abs(t - tf) <= 1e-9 * max(1.0, tf) for tf in self.frame_times) or \
@@ -85,34 +94,92 @@ class Recorder:
         Raises SimulationError (nothing recorded) on a non-finite value."""
         m, st = self.model, inc.state
         mesh = m.mesh
-        lam = np.where(st.active, -inc.f_int[self._y_dof], 0.0)  # (m,) [N]
-        x = mesh.nodes[m.surface, 0] + st.u[2 * m.surface]
         frame = self._is_frame(st.t)
         le, sg = self._points(self._full if frame else self._sub, inc)
         sens = {n: {"U2": float(st.u[2 * m.sensors[n] + 1]), "LE22": self._at_node(le, n),
                     "S22": self._at_node(sg, n)} for n in self.names}
-        row = {"t": st.t, "U2": st.d, "RF2": float(lam.sum()), "mode": int(inc.mode),
-               "hw": float(x[st.active].max()) if st.active.any() else 0.0, "it": inc.record.iterations,
-               "cb": inc.record.cutbacks}
+        if self.contact is not None:
+            crow = self._contact_row(st)
+            row = {"t": st.t, "U2": st.d, "RF2": crow["normal_force"], "mode": int(inc.mode),
+                   "hw": 0.5 * crow["contact_width"], "it": inc.record.iterations, "cb": inc.record.cutbacks}
+        else:
+            lam = np.where(st.active, -inc.f_int[self._y_dof], 0.0)  # (m,) [N]
+            x = mesh.nodes[m.surface, 0] + st.u[2 * m.surface]
+            row = {"t": st.t, "U2": st.d, "RF2": float(lam.sum()), "mode": int(inc.mode),
+                   "hw": float(x[st.active].max()) if st.active.any() else 0.0, "it": inc.record.iterations,
+                   "cb": inc.record.cutbacks}
         scalars = {"plate_U2": row["U2"], "plate_RF2": row["RF2"], "contact_half_width": row["hw"],
                    **{f"sensor {n} {k}": v for n, q in sens.items() for k, v in q.items()}}
         for name, v in scalars.items():
             if not math.isfinite(v):
                 raise SimulationError(f"history {name} at t = {st.t:.6g} s: {v!r}; refusing to record NaN/inf "
                                       f"output (the increment is not recorded)", time=st.t)
-        if frame:
+        if self.contact is not None:
+            for k, v in crow.items():
+                if not np.all(np.isfinite(v)):
+                    raise SimulationError(f"history contact {k} at t = {st.t:.6g} s: non-finite; refusing to record "
+                                          f"NaN/inf output (the increment is not recorded)", time=st.t)
+        if frame and self.contact is not None:
+            cpress = np.zeros(mesh.n_node)
+            copen = np.full(mesh.n_node, np.nan)
+            nodes = self.contact.nodes[self._c_order]
+            cpress[nodes] = crow["CPRESS"]
+            copen[nodes] = crow["COPEN"]
+            all_surf = mesh.node_sets["surface"]
+            rest = np.setdiff1d(all_surf, nodes)
+            if rest.size:  # surface nodes on no face: their own gap
+                xr = mesh.nodes[rest] + st.u.reshape(-1, 2)[rest]
+                copen[rest] = self.contact.indenter.closest(xr, st.U).g
+        elif frame:
+            lam = np.where(st.active, -inc.f_int[self._y_dof], 0.0)
             cpress = np.zeros(mesh.n_node)
             cpress[m.surface] = lam / self._area
             copen = np.full(mesh.n_node, np.nan)
             all_surf = mesh.node_sets["surface"]  # COPEN on every surface node, held ones too
             copen[all_surf] = (m.h0 + st.d) - (mesh.nodes[all_surf, 1] + st.u[2 * all_surf + 1])
+        if frame:
             self.frames.append(FEFrame(t=st.t, u=st.u.reshape(-1, 2).copy(), LE=tensor_shear(nodal_average(mesh, le)),
                                        S=nodal_average(mesh, sg), CPRESS=cpress, COPEN=copen))
+        if self.contact is not None:
+            for k, v in crow.items():
+                self._c_rows[k].append(v)
         for k, v in row.items():
             self._rows[k].append(v)
         for n, q in sens.items():
             for k, v in q.items():
                 self._sens[n][k].append(v)
+
+    def _contact_row(self, st: SlideState) -> dict:
+        """The contact's scalars and per-node fields (in surface order) at a converged state."""
+        c, o = self.contact, self._c_order
+        area = c.weight * self.model.thickness  # (m,) [m^2]
+        closed = st.status != OPEN
+        width = float(c.weight[closed].sum())
+        stuck = float(c.weight[st.status == STICK].sum())
+        rows = self._c_rows
+        work = 0.0
+        if rows["U1"]:
+            U_prev = np.array([rows["U1"][-1], rows["U2"][-1]])
+            RF_prev = np.array([rows["RF1"][-1], rows["RF2"][-1]])
+            work = rows["external_work"][-1] + float(0.5 * (RF_prev + st.RF) @ (st.U - U_prev))
+        drive = self.model.indenter
+        return {"U1": float(st.U[0]), "U2": float(st.U[1]), "RF1": float(st.RF[0]), "RF2": float(st.RF[1]),
+                "normal_force": float(drive.pressing * st.RF[1]), "tangential_force": float(st.RF[0]),
+                "contact_width": width, "stuck_width": stuck, "stick_ratio": stuck / width if width > 0 else 0.0,
+                "friction_dissipation": float(st.friction_work), "external_work": work,
+                "CSTATUS": st.status[o].copy(), "CPRESS": (st.lam_N / area)[o], "CSHEAR": (st.lam_T / area)[o],
+                "CSLIP": st.slip[o].copy(), "COPEN": st.gap[o].copy()}
+
+    def contact_history(self) -> ContactHistory | None:
+        """The contact's histories recorded so far (None without an indenter)."""
+        if self.contact is None:
+            return None
+        c, o = self.contact, self._c_order
+        X = self.model.mesh.nodes[c.nodes[o]]
+        r = self._c_rows
+        return ContactHistory(nodes=c.nodes[o], x=X[:, 0], y=X[:, 1], S=self._c_S,
+                              scalars={k: np.array(r[k], dtype=float) for k in CONTACT_SCALARS},
+                              fields={k: np.array(r[k]).reshape(len(r["U1"]), len(o)) for k in CONTACT_FIELDS})
 
     @property
     def n_rows(self) -> int:
@@ -127,7 +194,8 @@ class Recorder:
             plate_control=np.array(r["mode"], dtype=np.int64), contact_force=np.array(r["RF2"]),
             contact_half_width=np.array(r["hw"]),
             sensors={n: {k: np.array(v) for k, v in q.items()} for n, q in self._sens.items()},
-            newton_iterations=np.array(r["it"], dtype=np.int64), cutbacks=np.array(r["cb"], dtype=np.int64))
+            newton_iterations=np.array(r["it"], dtype=np.int64), cutbacks=np.array(r["cb"], dtype=np.int64),
+            contact=self.contact_history())
 
     def output(self, log: RunLog, *, linear_solver: str, factorizations: int, wall_time: float,
                status: str = "ok", message: str | None = None) -> FEOutput:
@@ -137,3 +205,25 @@ class Recorder:
                         factorizations=factorizations, n_dof=self.model.mesh.n_dof,
                         assembly_time=log.assembly_time, factor_time=log.factor_time, wall_time=wall_time,
                         status=status, message=message)
+
+
+def surface_order(contact: SegmentContact) -> tuple[np.ndarray, np.ndarray]:
+    """(order (m,) into ``contact.nodes`` along the surface, reference arc length S (m,) [m] of
+    each node in that order): along the chain of faces when they form one (corner, mid-side,
+    corner, ...), else by reference x."""
+    faces = contact.faces
+    X = contact.mesh.nodes
+    chain = [int(faces[0, 0])]
+    ok = True
+    for k, f in enumerate(faces):
+        if int(f[0]) != chain[-1]:
+            ok = False
+            break
+        chain += [int(f[2]), int(f[1])]
+    if ok and len(chain) == len(contact.nodes):
+        order = np.searchsorted(contact.nodes, np.array(chain))
+    else:
+        order = np.argsort(X[contact.nodes, 0], kind="stable")
+    P = X[contact.nodes[order]]
+    S = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(P, axis=0).T))])
+    return order, S

@@ -21,9 +21,12 @@ from fingersim.case.fe import FECase
 from fingersim.errors import CaseError
 from fingersim.materials import drucker_stability, load_material
 from fingersim.model.fe.geometry import check_geometry, node_set_names, parametric_mesh
+from fingersim.model.fe.indenters import indenter_from_case
 from fingersim.model.fe.io import read_mesh, with_sensors
 from fingersim.model.fe.mesh import Mesh
-from fingersim.model.fe.model import FEModel, MaterialRegion
+from fingersim.model.fe.model import Axis, FEModel, IndenterDrive, MaterialRegion
+
+START_INSIDE_TOL = 1e-9  # [m] an indenter given a position may overlap the skin by this much
 
 
 # (node set, kind) of the supports used when a case gives no [[boundary]]; a set marked optional
@@ -210,10 +213,37 @@ def build_fe_model(case: FECase, mesh: Mesh | None = None, material=None) -> FEM
         raise CaseError("boundary", [f"{s} {k}" for s, k, _ in supports(case)],
                         "supports that leave u_y free somewhere on the surface (the plate's contact candidates)")
     h0 = float(mesh.nodes[surface, 1].max())
+    indenter = build_indenter(case, mesh) if case.indenter is not None else None
     p = case.plate
     values = p.force if p.control == "force" else p.displacement
     return FEModel(mesh=mesh, material=material, thickness=case.geometry.out_of_plane_thickness,
                    formulation=case.material.formulation, fixed=fixed, surface=surface, h0=h0,
                    control=p.control, amp_time=np.asarray(p.time, dtype=float),
                    amp_value=np.asarray(values, dtype=float), duration=case.procedure.duration,
-                   sensors=dict(mesh.sensors), regions=regions)
+                   sensors=dict(mesh.sensors), regions=regions, indenter=indenter)
+
+
+def build_indenter(case: FECase, mesh: Mesh) -> IndenterDrive:
+    """The case's ``[indenter]``: its shape placed (given, or just touching the skin's surface
+    nodes), its Coulomb law and its motion (the tangential axis held at U1 = 0 when not given).
+    Raises CaseError when a given position puts the object inside the skin."""
+    sec = case.indenter
+    surf = mesh.nodes[mesh.node_sets["surface"]]
+    try:
+        shape = indenter_from_case(sec, surf)
+    except ValueError as err:
+        raise CaseError("indenter.position", sec.position, str(err)) from None
+    g = shape.closest(surf).g
+    if sec.position is not None and g.min() < -START_INSIDE_TOL:
+        k = int(np.argmin(g))
+        raise CaseError("indenter.position", [f"{v:g} m" for v in sec.position],
+                        f"a place outside the skin: the object overlaps it by {-g[k]:.3g} m at the surface point "
+                        f"({surf[k, 0]:.4g}, {surf[k, 1]:.4g}) m; leave position out to start just touching")
+
+    def axis(a) -> Axis:
+        return Axis(a.control, np.asarray(a.time, dtype=float), np.asarray(a.amplitude, dtype=float))
+
+    tang = axis(sec.tangential) if sec.tangential is not None else \
+        Axis("displacement", np.array([0.0, case.procedure.duration]), np.zeros(2))
+    return IndenterDrive(shape=shape, mu0=sec.mu, n=sec.n, p0=sec.p0 if sec.p0 is not None else 1.0,
+                         normal=axis(sec.normal), tangential=tang)

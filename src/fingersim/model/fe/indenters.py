@@ -190,18 +190,23 @@ class Indenter(ABC):
 def touching_position(indenter: Indenter, surface: np.ndarray) -> np.ndarray:
     """The position (2,) [m] of ``indenter`` just touching the skin's surface points ``surface``
     (m, 2) [m]: the reference point at the x of the lowest point (side below) or the highest
-    (side above), at the height where the smallest gap over the points is zero.
+    (side above), at the height where the smallest gap over the points is zero. Where several
+    points share the extreme height (a flat block's top), the x midway between the outermost of
+    them.
 
     The vertical and the normal gap have the same sign at every point (the object is the region
     below or above a graph), so the height is the extreme vertical gap: exact, no search."""
     S = np.asarray(surface, dtype=float)  # (m, 2) [m]
     if S.ndim != 2 or S.shape[1] != 2 or len(S) == 0:
         raise ValueError(f"surface has shape {S.shape}: points (m, 2) [m]")
-    if indenter.side == "below":
-        x0 = S[int(np.argmin(S[:, 1])), 0]
+    below = indenter.side == "below"
+    y_ext = S[:, 1].min() if below else S[:, 1].max()
+    span = float(np.ptp(S, axis=0).max()) or 1.0
+    tied = S[np.abs(S[:, 1] - y_ext) <= 1e-12 * span, 0]
+    x0 = 0.5 * (tied.min() + tied.max())
+    if below:
         y0 = np.min(S[:, 1] - indenter.height(S[:, 0] - x0))
     else:
-        x0 = S[int(np.argmax(S[:, 1])), 0]
         y0 = np.max(S[:, 1] + indenter.height(S[:, 0] - x0))
     if not math.isfinite(y0):
         raise ValueError("no surface point lies over the indenter: it cannot touch the skin")

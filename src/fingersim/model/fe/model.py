@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fingersim.materials import Ogden, Prony
+from fingersim.model.fe.indenters import Indenter
 from fingersim.model.fe.mesh import Mesh
 
 FORCE_CONTROL, DISP_CONTROL, RELEASED = 0, 1, 2
@@ -36,6 +37,44 @@ class MaterialRegion:
     elements: np.ndarray  # (k,) int sorted element indices
     material: Ogden | Prony
     source: str = ""  # the material as the case names it (library name or file)
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One axis of an indenter's motion: a piecewise-linear table of the force on it [N] or of
+    its displacement [m] (``control`` "force" | "displacement")."""
+
+    control: str
+    time: np.ndarray  # (p,) [s]
+    value: np.ndarray  # (p,) [N] or [m]
+
+    def target(self, t: float) -> float:
+        return float(np.interp(t, self.time, self.value))
+
+
+@dataclass(frozen=True)
+class IndenterDrive:
+    """A rigid analytic indenter, its Coulomb law and its motion (instead of the plate).
+
+    ``normal``: along y, a force table is the pressing force towards the finger [N] (>= 0) and a
+    displacement table the reference point's U2 [m]; ``tangential``: along x, the force on the
+    indenter along +x [N] or its U1 [m]. Friction ``mu = mu0 (p / p0)^(n - 1)``."""
+
+    shape: Indenter
+    mu0: float  # [-]
+    n: float  # [-]
+    p0: float  # [Pa]
+    normal: Axis
+    tangential: Axis
+
+    @property
+    def pressing(self) -> float:
+        """+1 when the object presses along +y (side below: the finger above it), else -1."""
+        return 1.0 if self.shape.side == "below" else -1.0
+
+    def breakpoints(self) -> np.ndarray:
+        """[s] the tables' times, both axes."""
+        return np.union1d(self.normal.time, self.tangential.time)
 
 
 @dataclass(frozen=True)
@@ -55,6 +94,7 @@ class FEModel:
     duration: float  # [s] step time
     sensors: dict[str, int]  # name -> node index
     regions: tuple[MaterialRegion, ...] = ()  # a law per element set, a partition of the elements
+    indenter: IndenterDrive | None = None  # a shaped, frictional object instead of the plate
 
     def __post_init__(self):
         if self.regions and self.mesh is not None:

@@ -1,0 +1,330 @@
+r"""One increment of the FE fingertip against a rigid shaped indenter with Coulomb friction:
+a semi-smooth Newton method on the equilibrium and the complementarity functions together.
+
+Unknowns: the free nodal displacements u_f [m], the indenter's displacement d = (U1, U2) [m],
+and per surface node j its normal and tangential multipliers lam_N,j, lam_T,j [N]. The
+equations (the contact kinematics of :mod:`fingersim.engine.fe.mortar`, ``z`` = (u, d) the
+extended DOFs)::
+
+    f_int(u) - B_N^T lam_N - B_T^T lam_T = 0               free rows of the skin
+    -(B_N^T lam_N + B_T^T lam_T)_a - F_a(t) = 0            axis a under force control
+    c_N (d_a - d_a(t)) = 0                                 axis a under displacement control
+    C_N(g~_j, u~_T,j, lam_j) = 0, C_T(...) = 0              every surface node
+
+where ``(B_N^T lam_N + B_T^T lam_T)_a`` is the force of the skin on the indenter along a, so
+``F_a`` is the force its drive applies (RF_a); the normal axis' table is the pressing force
+towards the finger, ``F_2 = +-F_N`` (side below: +). ``C_N``, ``C_T`` are Alart and Curnier's
+complementarity functions (:mod:`fingersim.engine.fe.friction`) of the weighted gap and of the
+weighted slip *over the increment*: friction is carried incrementally, so the slip path, the
+accumulated slip and the dissipation follow the increments.
+
+Newton: every iteration linearises each node in its current state (open, stick, slip: the
+generalised Jacobian of the semi-smooth functions, consistent, so convergence is quadratic once
+the states settle) and solves the whole system with SuperLU. The exit test is the max-norm of
+all the rows [N] (the complementarity rows of every node in the state its own multipliers and
+gap give, whatever state steered the last step) below ``tolerance`` x the force scale; the
+zeros do not depend on ``c_N``, ``c_T``, so the answer is exact, not a penalty approximation.
+
+Steering (none of it changes the exit test):
+* under force control with no node closed, the node nearest the object is linearised closed
+  (a force on an indenter touching nothing has no equilibrium);
+* a node whose state flips twice within four iterations (chattering,
+  :func:`~fingersim.engine.fe.friction.flips`) is held in its state for the rest of the
+  attempt; if the attempt then converges to a point that violates that node's law, the
+  attempt fails naming the nodes, and the increment is cut back;
+* released (the normal force back to zero under force control): every node open, the indenter
+  held, and afterwards placed back on the surface at zero force (it follows the skin).
+"""
+from __future__ import annotations
+
+import logging
+import math
+import time as _time
+from dataclasses import dataclass, field
+
+import numba
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from fingersim.case.fe import Procedure
+from fingersim.engine.fe.assembly import CompositeAssembler
+from fingersim.engine.fe.friction import OPEN, SLIP, STICK, STATE_NAMES, Friction, flips, linearise, states
+from fingersim.engine.fe.mortar import Kinematics, SegmentContact
+from fingersim.engine.fe.newton import NewtonFailure
+from fingersim.engine.fe.sparse import FreeDofSystem
+from fingersim.engine.fe.state import FEState, RunLog
+from fingersim.model.fe.model import DISP_CONTROL, FORCE_CONTROL, RELEASED, FEModel
+
+log = logging.getLogger(__name__)
+
+CHATTER_WINDOW = 4  # [-] Newton iterations over which two state changes of a node are chattering
+
+
+@dataclass
+class SlideState(FEState):
+    """The converged state against an indenter: :class:`FEState` (``d`` the indenter's U2,
+    ``active`` the closed nodes) and the contact's own variables, per surface node (m,)."""
+
+    U: np.ndarray = field(default_factory=lambda: np.zeros(2))  # (2,) [m] indenter U1, U2
+    lam_N: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (m,) [N]
+    lam_T: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (m,) [N] on the skin, along t
+    status: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int8))  # (m,) CSTATUS
+    gap: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (m,) [m] weighted gap
+    slip_increment: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (m,) [m] over the increment
+    slip: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (m,) [m] accumulated |slip| (CSLIP)
+    coords: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # (k, q) [m] surface coordinates
+    RF: np.ndarray = field(default_factory=lambda: np.zeros(2))  # (2,) [N] force of the drive on the indenter
+    friction_work: float = 0.0  # [J] dissipated by friction since t = 0
+    modes: tuple[int, int] = (FORCE_CONTROL, DISP_CONTROL)  # (tangential, normal) control modes
+
+
+@dataclass
+class Trace:
+    """What Newton did on an accepted increment: its residual norms [N] and frozen nodes."""
+
+    norms: list[float] = field(default_factory=list)
+    frozen: list[int] = field(default_factory=list)
+
+
+class FrictionalSolver:
+    """Semi-smooth Newton for one increment against ``model.indenter`` (module docstring)."""
+
+    def __init__(self, model: FEModel, procedure: Procedure):
+        if model.indenter is None:
+            raise ValueError("the model has no indenter")
+        self.model = model
+        self.procedure = procedure
+        drive = model.indenter
+        self.drive = drive
+        mesh = model.mesh
+        self.asm = CompositeAssembler(mesh, model.material_regions(), thickness=model.thickness,
+                                      formulation=model.formulation,
+                                      parallel=numba.get_num_threads() > 1 and mesh.n_elem >= 64)
+        self.sys = FreeDofSystem(self.asm.pattern, model.fixed)
+        self.free = self.sys.free
+        self.nf = len(self.free)
+        self.contact = SegmentContact(mesh, drive.shape)
+        self.m = len(self.contact.nodes)
+        self.area = self.contact.weight * model.thickness  # (m,) [m^2]
+        self.friction = Friction(drive.mu0, drive.n, drive.p0)
+        mu0 = min(float(np.sum(getattr(r.material, "instantaneous", r.material).mu)) for r in model.material_regions())
+        # augmentation [N/m]: a node's own stiffness scale (modulus x slice thickness); the
+        # solution does not depend on it, only the path of the states does
+        self.c = mu0 * model.thickness
+        n = mesh.n_dof
+        self.E = np.concatenate([self.free, [n, n + 1]])  # extended DOFs in the solve's order
+        self.visc_new = self.asm.new_state()
+        forces = [abs(v) for a in (drive.normal, drive.tangential) if a.control == "force" for v in a.value]
+        self.F_ref = max(max(forces, default=0.0), 1.0 if not forces else 1e-12)
+        self.log = RunLog()
+        self.trace = Trace()
+        self.linear_backend = "splu"
+        self.n_factorizations = 0
+
+    # ---- control -------------------------------------------------------------------------------
+    def modes(self, t: float) -> tuple[int, int]:
+        """(tangential, normal) control modes at ``t`` [s]: force, displacement or released
+        (the normal force back to zero: both axes held, the indenter following the surface)."""
+        nrm = self.drive.normal
+        if nrm.control == "force":
+            normal = FORCE_CONTROL if nrm.target(t) > 0.0 else RELEASED
+        else:
+            normal = DISP_CONTROL
+        if normal == RELEASED:
+            return RELEASED, RELEASED
+        return (FORCE_CONTROL if self.drive.tangential.control == "force" else DISP_CONTROL), normal
+
+    def applied(self, t: float) -> np.ndarray:
+        """(2,) [N] the force of the drive on the indenter (RF1, RF2) its force tables ask for."""
+        return np.array([self.drive.tangential.target(t), self.drive.pressing * self.drive.normal.target(t)])
+
+    def prescribed(self, t: float, d_held: np.ndarray) -> np.ndarray:
+        """(2,) [m] the displacement of the displacement-controlled (or held) axes at ``t``."""
+        modes = self.modes(t)
+        out = np.array(d_held, dtype=float)
+        for a, ax in enumerate((self.drive.tangential, self.drive.normal)):
+            if modes[a] == DISP_CONTROL:
+                out[a] = ax.target(t)
+        return out
+
+    def new_state(self) -> SlideState:
+        """t = 0: undeformed, the indenter at its place, nothing pressed."""
+        m, mesh = self.m, self.model.mesh
+        u = np.zeros(mesh.n_dof)
+        kin = self.contact.evaluate(u, np.zeros(2), self.contact.coordinates(u, np.zeros(2)))
+        return SlideState(0.0, u, 0.0, np.zeros(m, dtype=bool), self.asm.new_state(), U=np.zeros(2),
+                          lam_N=np.zeros(m), lam_T=np.zeros(m), status=np.full(m, OPEN, dtype=np.int8),
+                          gap=kin.g, slip_increment=np.zeros(m), slip=np.zeros(m), coords=kin.s,
+                          RF=np.zeros(2), friction_work=0.0, modes=self.modes(0.0))
+
+    # ---- the system ----------------------------------------------------------------------------
+    def _assemble(self, u, dt, state: SlideState, tangent=True):
+        t0 = _time.perf_counter()
+        res = self.asm.assemble(u, dt=dt, state_old=state.visc if self.asm.viscous else None,
+                                state_new=self.visc_new if self.asm.viscous else None, tangent=tangent)
+        self.log.assembly_time += _time.perf_counter() - t0
+        if not res.ok:
+            raise NewtonFailure(f"{res.n_bad} element(s) inverted (J <= 0), worst element {res.worst_element}")
+        return res
+
+    def _laws(self, kin: Kinematics, lam_N, lam_T, state=None):
+        return linearise(kin.g, kin.uT, lam_N, lam_T, self.friction, self.area, self.c, self.c, state=state)
+
+    def _residual(self, f_int, kin, lam_N, lam_T, lin, t, modes, d, d_target) -> np.ndarray:
+        """(nf + 2 + 2m,) the rows: skin, indenter axes, C_N, C_T (module docstring)."""
+        n = self.model.mesh.n_dof
+        fc = kin.BN.T @ lam_N + kin.BT.T @ lam_T  # (n + 2,) [N]
+        r_u = f_int[self.free] - fc[self.free]
+        r_d = -fc[n:n + 2] - self.applied(t)
+        for a in range(2):
+            if modes[a] != FORCE_CONTROL:
+                r_d[a] = self.c * (d[a] - d_target[a])
+        return np.concatenate([r_u, r_d, lin.C[:, 0], lin.C[:, 1]])
+
+    def _matrix(self, data, kin, lam_N, lam_T, lin, modes) -> sp.csc_matrix:
+        E = self.E
+        nf = self.nf
+        K = sp.csr_matrix((data[self.sys.ff_gather], *self.sys.ff_pattern[::-1]), shape=(nf, nf))
+        K = sp.block_diag((K, sp.csr_matrix((2, 2))), format="csr")
+        Kc = self.contact.stiffness(kin, lam_N, lam_T)
+        if Kc.nnz:
+            K = K - Kc[E][:, E]
+        BN = kin.BN[:, E]
+        BT = kin.BT[:, E]
+        keep = np.ones(nf + 2)
+        fix = [a for a in range(2) if modes[a] != FORCE_CONTROL]
+        keep[[nf + a for a in fix]] = 0.0
+        D = sp.diags(keep)
+        top = sp.hstack([D @ K, -(D @ BN.T), -(D @ BT.T)])
+        if fix:
+            rows = np.array([nf + a for a in fix])
+            top = top + sp.csr_matrix((np.full(len(rows), self.c), (rows, rows)), shape=top.shape)
+        dC = lin.dC
+        cn = sp.hstack([sp.diags(dC[:, 0, 0]) @ BN + sp.diags(dC[:, 0, 1]) @ BT, sp.diags(dC[:, 0, 2]),
+                        sp.diags(dC[:, 0, 3])])
+        ct = sp.hstack([sp.diags(dC[:, 1, 0]) @ BN + sp.diags(dC[:, 1, 1]) @ BT, sp.diags(dC[:, 1, 2]),
+                        sp.diags(dC[:, 1, 3])])
+        return sp.vstack([top, cn, ct], format="csc")
+
+    # ---- one increment -------------------------------------------------------------------------
+    def increment(self, state: SlideState, t: float, dt: float) -> tuple[SlideState, np.ndarray, int]:
+        """Converge the increment from ``state`` to ``t`` [s]; returns (new state, f_int (n_dof,)
+        [N], Newton iterations). Raises :class:`~fingersim.engine.fe.newton.NewtonFailure`."""
+        s = self.procedure
+        modes = self.modes(t)
+        released = modes[1] == RELEASED
+        d_target = self.prescribed(t, state.U)
+        u = state.u.copy()
+        d = d_target.copy() if released else np.where([mo != FORCE_CONTROL for mo in modes], d_target, state.U)
+        lam_N, lam_T = state.lam_N.copy(), state.lam_T.copy()
+        if released:
+            lam_N[:] = 0.0
+            lam_T[:] = 0.0
+        tol = s.tolerance * self.F_ref
+        history: list[np.ndarray] = []
+        frozen = np.zeros(self.m, dtype=bool)
+        held_state = np.zeros(self.m, dtype=np.int8)
+        trace = Trace()
+        iterations = 0
+        res = self._assemble(u, dt, state)
+        while True:
+            kin = self.contact.evaluate(u, d, state.coords)
+            natural = self._laws(kin, lam_N, lam_T)
+            steer = natural.state.copy()
+            if released:
+                steer[:] = OPEN
+            else:
+                if modes[1] == FORCE_CONTROL and not np.any(steer != OPEN):
+                    steer[int(np.argmin(kin.g))] = STICK if self.friction.mu0 > 0 else SLIP
+                history.append(natural.state.copy())
+                new_chatter = np.setdiff1d(flips(history, CHATTER_WINDOW), np.flatnonzero(frozen))
+                if new_chatter.size:
+                    frozen[new_chatter] = True
+                    held_state[new_chatter] = natural.state[new_chatter]
+                steer[frozen] = held_state[frozen]
+            exit_lin = natural if not released else self._laws(kin, lam_N, lam_T, steer)
+            r = self._residual(res.f_int, kin, lam_N, lam_T, exit_lin, t, modes, d, d_target)
+            norm = float(np.abs(r).max())
+            trace.norms.append(norm)
+            log.debug("t = %.6g s: iteration %d, residual %.3e N, states %s", t, iterations, norm,
+                      np.bincount(natural.state, minlength=3))
+            if not math.isfinite(norm):
+                raise NewtonFailure(f"non-finite residual at iteration {iterations}")
+            if norm <= tol and iterations > 0:
+                break
+            if iterations >= s.max_iterations:
+                if frozen.any():
+                    raise NewtonFailure(f"chattering: surface node(s) {self._names(frozen)} flip between states")
+                raise NewtonFailure(f"no convergence in {iterations} iterations (residual {norm:.3g} N)")
+            lin = exit_lin if np.array_equal(steer, natural.state) or released else \
+                self._laws(kin, lam_N, lam_T, steer)
+            if not released and not np.array_equal(steer, natural.state):
+                r = self._residual(res.f_int, kin, lam_N, lam_T, lin, t, modes, d, d_target)
+            A = self._matrix(res.data, kin, lam_N, lam_T, lin, modes)
+            t0 = _time.perf_counter()
+            try:
+                dz = -spla.splu(A).solve(r)
+                self.n_factorizations += 1
+            except RuntimeError as err:
+                raise NewtonFailure(f"singular tangent ({err})") from None
+            self.log.factor_time += _time.perf_counter() - t0
+            iterations += 1
+            nf, m = self.nf, self.m
+            alpha = 1.0
+            while True:
+                u_try = u.copy()
+                u_try[self.free] += alpha * dz[:nf]
+                try:
+                    res = self._assemble(u_try, dt, state)
+                    break
+                except NewtonFailure:
+                    alpha *= 0.5
+                    if alpha < 1e-3 or not s.line_search:
+                        raise
+            u = u_try
+            d = d + alpha * dz[nf:nf + 2]
+            lam_N = lam_N + alpha * dz[nf + 2:nf + 2 + m]
+            lam_T = lam_T + alpha * dz[nf + 2 + m:]
+        if frozen.any():
+            trace.frozen = [int(x) for x in np.flatnonzero(frozen)]
+        self.trace = trace
+        f_int = res.f_int.copy()
+        n = self.model.mesh.n_dof
+        fc = kin.BN.T @ lam_N + kin.BT.T @ lam_T
+        RF = -fc[n:n + 2]
+        status = natural.state if not released else np.full(self.m, OPEN, dtype=np.int8)
+        closed = status != OPEN
+        visc = self.visc_new.copy() if self.asm.viscous else state.visc
+        work = state.friction_work - float(np.dot(lam_T, kin.uT))
+        slip = state.slip + np.where(closed, np.abs(kin.uT), 0.0)
+        if released:
+            d = d.copy()
+            d[1] = self.resting(u, d)
+            kin = self.contact.evaluate(u, d, state.coords)
+            RF = np.zeros(2)
+        new = SlideState(t, u, float(d[1]), closed, visc, U=d.copy(), lam_N=lam_N, lam_T=lam_T, status=status,
+                         gap=kin.g, slip_increment=kin.uT, slip=slip, coords=kin.s, RF=RF, friction_work=work,
+                         modes=modes)
+        return new, f_int, iterations
+
+    def resting(self, u: np.ndarray, d: np.ndarray) -> float:
+        """The indenter's U2 [m] that puts it on the skin's surface at zero force (released)."""
+        x = self.model.mesh.nodes[self.contact.nodes] + u.reshape(-1, 2)[self.contact.nodes]
+        h = self.drive.shape.surface_height(x[:, 0], d)
+        if self.drive.pressing > 0:
+            gap = x[:, 1] - h
+            return float(d[1] + np.min(gap[np.isfinite(gap)]))
+        gap = h - x[:, 1]
+        return float(d[1] - np.min(gap[np.isfinite(gap)]))
+
+    def _names(self, mask: np.ndarray, k: int = 5) -> str:
+        nodes = self.contact.nodes[np.flatnonzero(mask)]
+        X = self.model.mesh.nodes[nodes]
+        items = [f"{int(i)} at x = {x * 1e3:.3f} mm" for i, (x, _) in zip(nodes[:k], X[:k])]
+        return ", ".join(items) + (f" and {len(nodes) - k} more" if len(nodes) > k else "")
+
+
+def state_counts(status: np.ndarray) -> dict[str, int]:
+    """How many nodes are open, stuck and slipping."""
+    return {name: int(np.sum(status == code)) for code, name in zip((OPEN, STICK, SLIP), STATE_NAMES)}
