@@ -28,9 +28,9 @@ zeros do not depend on ``c_N``, ``c_T``, so the answer is exact, not a penalty a
 Steering (none of it changes the exit test):
 * under force control with no node closed, the node nearest the object is linearised closed
   (a force on an indenter touching nothing has no equilibrium);
-* a node whose state flips twice within four iterations (chattering,
-  :func:`~fingersim.engine.fe.friction.flips`) is held in its state for the rest of the
-  attempt; if the attempt then converges to a point that violates that node's law, the
+* a node whose state still flips twice within four iterations after the first twelve
+  (chattering, :func:`~fingersim.engine.fe.friction.flips`) is held in its state for the rest
+  of the attempt; if the attempt then converges to a point that violates that node's law, the
   attempt fails naming the nodes, and the increment is cut back;
 * released (the normal force back to zero under force control): every node open, the indenter
   held, and afterwards placed back on the surface at zero force (it follows the skin).
@@ -59,6 +59,11 @@ from fingersim.model.fe.model import DISP_CONTROL, FORCE_CONTROL, RELEASED, FEMo
 log = logging.getLogger(__name__)
 
 CHATTER_WINDOW = 4  # [-] Newton iterations over which two state changes of a node are chattering
+# [-] iterations before a flip counts as chattering: the states of a semi-smooth Newton iteration
+# legitimately change back and forth while they settle (measured on a block sliding under a
+# flat: corner and mid-side nodes alternate stick/slip over the first 5 iterations, and every
+# increment converges unaided within 10); a cycle that lasts beyond this is held
+CHATTER_START = 12
 
 
 @dataclass
@@ -238,7 +243,8 @@ class FrictionalSolver:
                 if modes[1] == FORCE_CONTROL and not np.any(steer != OPEN):
                     steer[int(np.argmin(kin.g))] = STICK if self.friction.mu0 > 0 else SLIP
                 history.append(natural.state.copy())
-                new_chatter = np.setdiff1d(flips(history, CHATTER_WINDOW), np.flatnonzero(frozen))
+                new_chatter = np.setdiff1d(flips(history, CHATTER_WINDOW), np.flatnonzero(frozen)) \
+                    if iterations >= CHATTER_START else np.zeros(0, dtype=np.int64)
                 if new_chatter.size:
                     frozen[new_chatter] = True
                     held_state[new_chatter] = natural.state[new_chatter]

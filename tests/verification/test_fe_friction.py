@@ -1,0 +1,253 @@
+"""Frictional contact of the FE skin with rigid indenters, against references that do not come
+from the frictional code itself.
+
+* mu = 0 on a flat is the frictionless plate to round-off: a different solver (the plate's
+  constraint rows and active set) on the same discrete problem. The dual-weighted gap of a flat
+  is the nodal gap exactly (``engine/fe/mortar.py``), so the two discrete problems are the same.
+* Gross slip of a block under a flat: |RF1| = mu RF2 to the solver tolerance, and in steady
+  sliding the drive's work goes into friction (an elastic block stores nothing more).
+* A pressure-dependent coefficient: in gross slip under a uniform pressure, RF1 = mu(p) RF2.
+* Mirror symmetry: a cylinder slid to the left is the slide to the right mirrored.
+* Under a held tangential displacement the stuck block's RF1 relaxes as the Prony shear modulus:
+  for an incompressible linear viscoelastic body under displacement and zero-traction
+  conditions the displacement field does not depend on the shear modulus, so every force scales
+  with G(t) (the correspondence principle); a ramp of duration t_r gives the convolution
+  ``R(t) / R_el = (1/t_r) int_ramp G(t - s) / G0 ds``, in closed form for a Prony series.
+* Semi-smooth Newton converges quadratically once the states are settled (observed order).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from fingersim.case import parse_case
+from fingersim.engine.fe import run
+from fingersim.engine.fe.frictional import FrictionalSolver
+from fingersim.engine.fe.friction import SLIP, STICK
+from fingersim.engine.fe.procedure import run_frictional_procedure
+from fingersim.model.fe.build import build_fe_model
+
+COARSE = {"contact_size": "0.5 mm", "n_through": 3}
+ROUND_OFF = 1e-10  # [-] relative, two solvers of one discrete problem at tolerance 1e-12
+
+ELASTIC = """name = "test_elastic"
+title = "near-incompressible neo-Hookean test material"
+grade = "substitute"
+source = "a test material"
+[hyperelastic]
+model = "ogden"
+mu = ["0.1 MPa"]
+alpha = [2.0]
+nu = {nu}
+"""
+VISCOUS = ELASTIC + """[viscoelastic]
+moduli = "instantaneous"
+g = [0.3, 0.2]
+k = [0.0, 0.0]
+tau = ["0.1 s", "0.5 s"]
+"""
+
+
+@pytest.fixture(scope="module")
+def materials(tmp_path_factory):
+    d = tmp_path_factory.mktemp("materials")
+    (d / "elastic.toml").write_text(ELASTIC.format(nu=0.45))
+    (d / "viscous.toml").write_text(VISCOUS.format(nu=0.4999))
+    return {"elastic": str(d / "elastic.toml"), "viscous": str(d / "viscous.toml")}
+
+
+def block(material: str, indenter: dict, duration: float, *, width="6 mm", height="3 mm", size="0.5 mm",
+          tolerance=1e-10, max_increment="0.1 s", initial="0.05 s"):
+    return parse_case({"engine": "fe", "name": "block_slide",
+                       "geometry": {"variant": "block", "block_width": width, "block_height": height,
+                                    "element_size": size},
+                       "material": {"name": material, "formulation": "fbar"}, "indenter": indenter,
+                       "procedure": {"duration": f"{duration} s", "initial_increment": initial,
+                                     "max_increment": max_increment, "tolerance": tolerance}})
+
+
+def simulate(case):
+    return run(build_fe_model(case), case.procedure, [case.procedure.duration])
+
+
+# ---- mu = 0 is the frictionless plate ---------------------------------------------------------
+
+@pytest.mark.parametrize("control", ["force", "displacement"])
+def test_a_frictionless_flat_indenter_is_the_plate(control):
+    """The half fingertip (Prony silicone, F-bar) pressed, released and recovering: the flat
+    indenter with mu = 0 and the plate agree to round-off in every history."""
+    if control == "force":
+        table = {"control": "force", "time": ["0 s", "1 s", "1.5 s", "2 s", "3 s"],
+                 "force": ["0 N", "4 N", "4 N", "0 N", "0 N"]}
+    else:
+        table = {"control": "displacement", "time": ["0 s", "0.5 s", "1 s"],
+                 "displacement": ["0 m", "-0.3 mm", "-0.5 mm"]}
+    common = {"engine": "fe", "geometry": COARSE, "material": {"name": "gls40_silicone", "formulation": "fbar"},
+              "procedure": {"duration": f"{float(table['time'][-1].split()[0])} s", "tolerance": 1e-12,
+                            "initial_increment": "0.1 s", "max_increment": "0.25 s"}}
+    plate = parse_case({**common, "plate": {**table, **({"force": None} if control != "force" else {})}})
+    flat = parse_case({**common, "indenter": {"shape": "flat", "mu": 0.0, "normal": table}})
+    P, F = simulate(plate), simulate(flat)
+    hp, hf = P.history, F.history
+    assert F.increments == P.increments and np.abs(hf.t - hp.t).max() <= 1e-12
+
+    def rel(a, b):
+        return float(np.abs(a - b).max() / max(np.abs(b).max(), 1e-300))
+
+    assert rel(hf.plate_RF2, hp.plate_RF2) <= ROUND_OFF
+    assert rel(hf.contact.scalars["U2"], hp.plate_U2) <= ROUND_OFF
+    for sensor in ("surface", "above_bone"):
+        for q in ("U2", "LE22"):
+            assert rel(hf.sensors[sensor][q], hp.sensors[sensor][q]) <= ROUND_OFF, (sensor, q)
+    assert np.abs(hf.contact.scalars["RF1"]).max() <= 1e-12 * hp.plate_RF2.max()
+    assert rel(F.frames[-1].u, P.frames[-1].u) <= ROUND_OFF
+    assert hp.plate_RF2.max() > 1.0  # a real press
+
+
+# ---- gross slip ---------------------------------------------------------------------------------
+
+def slide_on_flat(material, mu, *, n=1.0, p0=None, slide="1.2 mm", width="6 mm"):
+    ind = {"shape": "flat", "mu": mu, "n": n,
+           "normal": {"control": "force", "time": ["0 s", "1 s", "3 s"], "force": ["0 N", "2 N", "2 N"]},
+           "tangential": {"control": "displacement", "time": ["0 s", "1 s", "3 s"],
+                          "displacement": ["0 m", "0 m", slide]}}
+    if p0 is not None:
+        ind["p0"] = p0
+    return simulate(block(material, ind, 3.0, width=width, max_increment="0.1 s"))
+
+
+def test_a_block_in_gross_slip_under_a_flat_has_RF1_equal_to_mu_RF2(materials):
+    mu = 0.4
+    out = slide_on_flat(materials["elastic"], mu)
+    c = out.history.contact.scalars
+    t = out.history.t
+    sliding = (c["stick_ratio"] == 0.0) & (c["contact_width"] > 0.0)
+    assert sliding.sum() >= 5 and t[sliding].min() < 2.5  # gross slip reached and held
+    N, Q = c["normal_force"], c["RF1"]
+    assert np.all(np.abs(N[t >= 1.0] - 2.0) <= 1e-9)  # the normal force is held
+    # friction on the skin opposes its slip relative to the object: the drive pulls along +x
+    assert np.all(Q[sliding] > 0.0)
+    assert np.abs(Q[sliding] - mu * N[sliding]).max() <= 1e-8 * 2.0
+    # before gross slip the force was below the cone and some node stuck
+    pre = (t > 1.0) & ~sliding
+    assert pre.any() and np.all(np.abs(Q[pre]) < mu * N[pre] * (1 + 1e-9))
+    # steady sliding of an elastic block: the drive's work increment is the friction dissipation's
+    idx = np.flatnonzero(sliding)
+    a, b = idx[len(idx) // 2], idx[-1]
+    dW = c["external_work"][b] - c["external_work"][a]
+    dD = c["friction_dissipation"][b] - c["friction_dissipation"][a]
+    assert dW > 0 and abs(dD - dW) <= 1e-6 * dW, (dW, dD)
+    assert dW == pytest.approx(mu * 2.0 * (c["U1"][b] - c["U1"][a]), rel=1e-6)
+
+
+def test_a_pressure_dependent_coefficient_in_gross_slip(materials):
+    """mu = mu0 (p/p0)^(n-1): on a block as wide as the flat the pressure is not uniform (the
+    corners), so RF1 is the integral of mu(p) p over the contact; with the block's own pressure
+    field from CPRESS, RF1 = sum_j mu0 (p_j/p0)^(n-1) p_j A_j to the solver tolerance, and it
+    differs from mu0 RF2 (the law is really used)."""
+    mu0, n, p0 = 0.5, 0.8, 20e3
+    out = slide_on_flat(materials["elastic"], mu0, n=n, p0="20 kPa")
+    h = out.history.contact
+    c = h.scalars
+    last = -1
+    assert c["stick_ratio"][last] == 0.0
+    p = h.fields["CPRESS"][last]
+    # the nodes' reference areas from the weights: A_j = lam_N,j / p_j, and sum lam_N = RF2
+    closed = h.fields["CSTATUS"][last] == SLIP
+    model = build_fe_model(block(materials["elastic"], {"shape": "flat"}, 1.0))
+    solver = FrictionalSolver(model, block(materials["elastic"], {"shape": "flat"}, 1.0).procedure)
+    order = np.searchsorted(solver.contact.nodes, h.nodes)
+    A = solver.area[order]
+    assert (p * A).sum() == pytest.approx(c["normal_force"][last], rel=1e-9)
+    pc, Ac = p[closed], A[closed]
+    expected = float(np.sum(mu0 * (pc / p0) ** (n - 1.0) * pc * Ac))
+    assert abs(c["RF1"][last] - expected) <= 1e-8 * c["normal_force"][last]
+    assert abs(c["RF1"][last] - mu0 * c["normal_force"][last]) > 1e-3 * c["normal_force"][last]
+
+
+# ---- mirror symmetry ----------------------------------------------------------------------------
+
+def test_sliding_left_mirrors_sliding_right(materials):
+    def case(direction):
+        ind = {"shape": "cylinder", "radius": "10 mm", "mu": 0.3,
+               "normal": {"control": "force", "time": ["0 s", "1 s", "2 s"], "force": ["0 N", "1 N", "1 N"]},
+               "tangential": {"control": "displacement", "time": ["0 s", "1 s", "2 s"],
+                              "displacement": ["0 m", "0 m", f"{direction * 0.1} mm"]}}
+        return simulate(block(materials["elastic"], ind, 2.0, width="8 mm", height="4 mm", max_increment="0.1 s"))
+
+    right, left = case(+1), case(-1)
+    r, l_ = right.history.contact, left.history.contact
+    assert np.array_equal(right.history.t, left.history.t)
+    assert np.abs(r.scalars["RF1"] + l_.scalars["RF1"]).max() <= 1e-9 * np.abs(r.scalars["RF1"]).max()
+    assert np.abs(r.scalars["RF2"] - l_.scalars["RF2"]).max() <= 1e-9 * np.abs(r.scalars["RF2"]).max()
+    # the surface nodes mirrored about the block's centre line x = 4 mm
+    xr = r.x
+    mirror = np.array([int(np.argmin(np.abs(xr - (8e-3 - x)) + 10 * np.abs(r.y - y))) for x, y in zip(xr, r.y)])
+    assert np.allclose(xr[mirror], 8e-3 - xr, atol=1e-12)
+    pr, pl = r.fields["CPRESS"][-1], l_.fields["CPRESS"][-1]
+    assert np.abs(pl[mirror] - pr).max() <= 1e-8 * pr.max()
+    sr, sl = r.fields["CSHEAR"][-1], l_.fields["CSHEAR"][-1]
+    assert np.abs(sl[mirror] + sr).max() <= 1e-8 * np.abs(sr).max()
+    assert np.array_equal(l_.fields["CSTATUS"][-1][mirror], r.fields["CSTATUS"][-1])
+    assert (r.fields["CSTATUS"][-1] == STICK).any() and (r.fields["CSTATUS"][-1] == SLIP).any()  # partial slip
+
+
+# ---- viscous relaxation under a held tangential displacement -----------------------------------
+
+def test_a_held_tangential_displacement_relaxes_with_the_prony_shear_modulus(materials):
+    """A stuck block (mu = 10), pressed by 1 um, sheared by 0.1 um over [0.2, 0.25] s and held:
+    RF1(t) / RF1(0.25 s) is the closed-form ramp convolution of G(t)/G0 (module docstring).
+    The residual differences are the compressibility, G/K = 3 (1 - 2 nu) / (2 (1 + nu)) = 1e-4,
+    and the finite strain, 3e-4: measured 1.1e-4."""
+    t1, tr, T = 0.2, 0.05, 2.0
+    ind = {"shape": "flat", "mu": 10.0,
+           "normal": {"control": "displacement", "time": ["0 s", "0.1 s", f"{T} s"],
+                      "displacement": ["0 m", "-1 um", "-1 um"]},
+           "tangential": {"control": "displacement", "time": ["0 s", f"{t1} s", f"{t1 + tr} s", f"{T} s"],
+                          "displacement": ["0 m", "0 m", "0.1 um", "0.1 um"]}}
+    out = simulate(block(materials["viscous"], ind, T, max_increment="0.02 s", initial="0.01 s"))
+    h = out.history
+    t, RF1 = h.t, h.contact.scalars["RF1"]
+    assert np.all(h.contact.fields["CSTATUS"][t > 0.1] == STICK)
+    g, tau = np.array([0.3, 0.2]), np.array([0.1, 0.5])
+
+    def response(times):
+        a = np.clip(np.asarray(times)[:, None] - t1, 0.0, None)
+        b = np.clip(np.asarray(times)[:, None] - t1 - tr, 0.0, None)
+        return ((1.0 - g.sum()) * (a - b)[:, 0] + (g * tau * (np.exp(-b / tau) - np.exp(-a / tau))).sum(axis=1)) / tr
+
+    k = int(np.argmin(np.abs(t - (t1 + tr))))
+    sel = t >= t[k]
+    ratio = RF1[sel] / RF1[k]
+    ref = response(t[sel]) / response(t[k:k + 1])[0]
+    assert ref[-1] < 0.6  # a strong relaxation: the check has something to see
+    assert np.abs(ratio - ref).max() <= 1e-3
+    assert np.abs(RF1[t < t1]).max() <= 1e-9 * RF1[k]  # the symmetric press pulls nowhere
+
+
+# ---- Newton converges quadratically ------------------------------------------------------------
+
+def test_semi_smooth_newton_converges_quadratically(materials):
+    """The observed order log(r_k+1 / r_k) / log(r_k / r_k-1) of the last Newton steps of every
+    increment that took three or more, above round-off: >= 1.8 in the median, and every
+    increment within max_iterations."""
+    ind = {"shape": "cylinder", "radius": "10 mm", "mu": 0.5,
+           "normal": {"control": "force", "time": ["0 s", "1 s", "2 s"], "force": ["0 N", "1 N", "1 N"]},
+           "tangential": {"control": "force", "time": ["0 s", "1 s", "2 s"], "force": ["0 N", "0 N", "0.4 N"]}}
+    case = block(materials["elastic"], ind, 2.0, width="8 mm", height="4 mm", tolerance=1e-12)
+    solver = FrictionalSolver(build_fe_model(case), case.procedure)
+    orders, iterations = [], []
+
+    def watch(inc):
+        r = solver.trace.norms if inc.state.t > 0 else []
+        iterations.append(inc.record.iterations)
+        r = [x for x in r if x > 1e-13]
+        if len(r) >= 3:
+            orders.append(math.log(r[-1] / r[-2]) / math.log(r[-2] / r[-3]))
+
+    run_frictional_procedure(solver, [2.0], on_increment=watch)
+    assert len(orders) >= 10
+    assert float(np.median(orders)) >= 1.8, orders
+    assert max(iterations) < case.procedure.max_iterations
