@@ -213,16 +213,21 @@ class FrictionalSolver:
         return sp.vstack([top, cn, ct], format="csc")
 
     # ---- one increment -------------------------------------------------------------------------
-    def increment(self, state: SlideState, t: float, dt: float) -> tuple[SlideState, np.ndarray, int]:
-        """Converge the increment from ``state`` to ``t`` [s]; returns (new state, f_int (n_dof,)
-        [N], Newton iterations). Raises :class:`~fingersim.engine.fe.newton.NewtonFailure`."""
+    def increment(self, state: SlideState, t: float, dt: float, guess=None) -> tuple[SlideState, np.ndarray, int]:
+        """Converge the increment from ``state`` to ``t`` [s], from ``guess`` = (u, d, lam_N,
+        lam_T) (default: the converged state); returns (new state, f_int (n_dof,) [N], Newton
+        iterations). Raises :class:`~fingersim.engine.fe.newton.NewtonFailure`."""
         s = self.procedure
         modes = self.modes(t)
         released = modes[1] == RELEASED
         d_target = self.prescribed(t, state.U)
-        u = state.u.copy()
-        d = d_target.copy() if released else np.where([mo != FORCE_CONTROL for mo in modes], d_target, state.U)
-        lam_N, lam_T = state.lam_N.copy(), state.lam_T.copy()
+        held = np.array([mo != FORCE_CONTROL for mo in modes])
+        if guess is not None and not released:
+            u, d, lam_N, lam_T = (np.array(x, dtype=float) for x in guess)
+        else:
+            u, d = state.u.copy(), state.U.copy()
+            lam_N, lam_T = state.lam_N.copy(), state.lam_T.copy()
+        d = np.where(held, d_target, d)
         if released:
             lam_N[:] = 0.0
             lam_T[:] = 0.0
@@ -232,10 +237,41 @@ class FrictionalSolver:
         held_state = np.zeros(self.m, dtype=np.int8)
         trace = Trace()
         iterations = 0
-        res = self._assemble(u, dt, state)
-        while True:
+        nf, m = self.nf, self.m
+
+        def point(u, d, lam_N, lam_T):
+            """(assembly, kinematics, natural linearisation, exit residual, its norm) at a point."""
+            res = self._assemble(u, dt, state)
             kin = self.contact.evaluate(u, d, state.coords)
             natural = self._laws(kin, lam_N, lam_T)
+            exit_lin = self._laws(kin, lam_N, lam_T, np.full(m, OPEN, dtype=np.int8)) if released else natural
+            r = self._residual(res.f_int, kin, lam_N, lam_T, exit_lin, t, modes, d, d_target)
+            return res, kin, natural, r, float(np.abs(r).max())
+
+        try:
+            res, kin, natural, r, norm = point(u, d, lam_N, lam_T)
+        except NewtonFailure:
+            if guess is None:
+                raise
+            u, d = state.u.copy(), np.where(held, d_target, state.U)  # the guess inverted an element
+            lam_N, lam_T = state.lam_N.copy(), state.lam_T.copy()
+            res, kin, natural, r, norm = point(u, d, lam_N, lam_T)
+        while True:
+            trace.norms.append(norm)
+            log.debug("t = %.6g s: iteration %d, residual %.3e N, states %s", t, iterations, norm,
+                      np.bincount(natural.state, minlength=3))
+            if not math.isfinite(norm):
+                raise NewtonFailure(f"non-finite residual at iteration {iterations}")
+            if norm <= tol and iterations > 0:
+                break
+            if iterations >= s.max_iterations:
+                if frozen.any():
+                    raise NewtonFailure(f"chattering: surface node(s) {self._names(frozen)} flip between states")
+                worst = np.abs(r[nf + 2:]).reshape(2, m).max(axis=0)
+                bad = np.zeros(m, dtype=bool)
+                bad[np.argsort(worst)[-3:]] = True
+                raise NewtonFailure(f"no convergence in {iterations} iterations (residual {norm:.3g} N; the contact's "
+                                    f"worst nodes: {self._names(bad)})")
             steer = natural.state.copy()
             if released:
                 steer[:] = OPEN
@@ -249,49 +285,41 @@ class FrictionalSolver:
                     frozen[new_chatter] = True
                     held_state[new_chatter] = natural.state[new_chatter]
                 steer[frozen] = held_state[frozen]
-            exit_lin = natural if not released else self._laws(kin, lam_N, lam_T, steer)
-            r = self._residual(res.f_int, kin, lam_N, lam_T, exit_lin, t, modes, d, d_target)
-            norm = float(np.abs(r).max())
-            trace.norms.append(norm)
-            log.debug("t = %.6g s: iteration %d, residual %.3e N, states %s", t, iterations, norm,
-                      np.bincount(natural.state, minlength=3))
-            if not math.isfinite(norm):
-                raise NewtonFailure(f"non-finite residual at iteration {iterations}")
-            if norm <= tol and iterations > 0:
-                break
-            if iterations >= s.max_iterations:
-                if frozen.any():
-                    raise NewtonFailure(f"chattering: surface node(s) {self._names(frozen)} flip between states")
-                raise NewtonFailure(f"no convergence in {iterations} iterations (residual {norm:.3g} N)")
-            lin = exit_lin if np.array_equal(steer, natural.state) or released else \
-                self._laws(kin, lam_N, lam_T, steer)
-            if not released and not np.array_equal(steer, natural.state):
-                r = self._residual(res.f_int, kin, lam_N, lam_T, lin, t, modes, d, d_target)
+            lin = natural if np.array_equal(steer, natural.state) else self._laws(kin, lam_N, lam_T, steer)
+            rhs = r if lin is natural else self._residual(res.f_int, kin, lam_N, lam_T, lin, t, modes, d, d_target)
             A = self._matrix(res.data, kin, lam_N, lam_T, lin, modes)
             t0 = _time.perf_counter()
             try:
-                dz = -spla.splu(A).solve(r)
+                dz = -spla.splu(A).solve(rhs)
                 self.n_factorizations += 1
             except RuntimeError as err:
                 raise NewtonFailure(f"singular tangent ({err})") from None
             self.log.factor_time += _time.perf_counter() - t0
             iterations += 1
-            nf, m = self.nf, self.m
+            # backtracking on the residual's max-norm: full steps while they reduce it (the
+            # quadratic phase), else the best of 1/2 and 1/4 (the states wander far off when an
+            # increment starts with every node slipping); an element inverted: halve
+            best = None
             alpha = 1.0
             while True:
                 u_try = u.copy()
                 u_try[self.free] += alpha * dz[:nf]
+                trial = (u_try, d + alpha * dz[nf:nf + 2], lam_N + alpha * dz[nf + 2:nf + 2 + m],
+                         lam_T + alpha * dz[nf + 2 + m:])
                 try:
-                    res = self._assemble(u_try, dt, state)
-                    break
+                    got = point(*trial)
                 except NewtonFailure:
-                    alpha *= 0.5
-                    if alpha < 1e-3 or not s.line_search:
+                    got = None
+                    if not s.line_search:
                         raise
-            u = u_try
-            d = d + alpha * dz[nf:nf + 2]
-            lam_N = lam_N + alpha * dz[nf + 2:nf + 2 + m]
-            lam_T = lam_T + alpha * dz[nf + 2 + m:]
+                if got is not None and (best is None or got[4] < best[1][4]):
+                    best = (trial, got)
+                if not s.line_search or (got is not None and got[4] < norm) or alpha <= 0.25 and best is not None:
+                    break
+                alpha *= 0.5
+                if alpha < 1e-3:
+                    raise NewtonFailure("line search failed: every step inverted an element")
+            (u, d, lam_N, lam_T), (res, kin, natural, r, norm) = best
         if frozen.any():
             trace.frozen = [int(x) for x in np.flatnonzero(frozen)]
         self.trace = trace

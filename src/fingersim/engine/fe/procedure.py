@@ -162,6 +162,12 @@ def run_frictional_procedure(solver, frame_times, *, on_increment: Callable[[Inc
         on_increment(Increment(state, state.visc, np.zeros(model.mesh.n_dof), solver.modes(0.0)[1],
                                IncrementRecord(0.0, 0.0, 0, 0, 0, 0.0)))
     dt = s.initial_increment
+    prev, prev_dt = None, 0.0
+    tables = np.array(sorted(solver.drive.breakpoints()))
+
+    def segment(t: float) -> int:
+        return int(np.searchsorted(tables, t * (1 - 1e-12) - 1e-15, side="left"))
+
     while state.t < T * (1 - 1e-12):
         nxt = next(b for b in breaks if b > state.t * (1 + 1e-12) + 1e-15)
         cutbacks = 0
@@ -170,8 +176,16 @@ def run_frictional_procedure(solver, frame_times, *, on_increment: Callable[[Inc
             if nxt - state.t - dt_try < 1e-9 * dt_try or nxt - (state.t + dt_try) < 0.25 * s.min_increment:
                 dt_try = nxt - state.t
             t_new = state.t + dt_try
+            guess = None
+            # the rate predictor, within one segment of the tables and one control mode: only
+            # where Newton starts changes, not its exit test
+            if prev is not None and segment(t_new) == segment(state.t) == segment(prev.t + 0.5 * prev_dt) \
+                    and solver.modes(t_new) == state.modes == prev.modes:
+                rate = dt_try / prev_dt
+                guess = tuple(a + rate * (a - b) for a, b in ((state.u, prev.u), (state.U, prev.U),
+                                                               (state.lam_N, prev.lam_N), (state.lam_T, prev.lam_T)))
             try:
-                new, f, its = solver.increment(state, t_new, dt_try)
+                new, f, its = solver.increment(state, t_new, dt_try, guess)
                 err = increment_error(solver.asm, state.visc, new.visc, dt_try)
                 if err > s.cetol and dt_try > s.min_increment * 1.0001:
                     dt = max(s.min_increment, dt_try * max(0.25, 0.8 * math.sqrt(s.cetol / err)))
@@ -189,7 +203,7 @@ def run_frictional_procedure(solver, frame_times, *, on_increment: Callable[[Inc
                 log.info("cutback at t = %.6g s: %s; dt -> %.3g s", t_new, why, dt)
         rec = IncrementRecord(t_new, dt_try, its, cutbacks, 1, err)
         solver.log.increments.append(rec)
-        prev = state
+        prev, prev_dt = state, dt_try
         state = new
         if on_increment is not None:
             on_increment(Increment(state, prev.visc, f, state.modes[1], rec))
