@@ -97,6 +97,7 @@ from fingersim.engine.fe.output import (
     CONTACT_FIELDS,
     CONTACT_SCALARS,
     CONTROL_CODES,
+    ELASTIC_SCALARS,
     I11,
     I12,
     I22,
@@ -136,8 +137,9 @@ def history_columns(h: FEHistory) -> dict[str, np.ndarray]:
     cols["contact_half_width [m]"] = h.contact_half_width
     cols[f"control_plate [{CONTROL_LABEL}]"] = h.plate_control
     if h.contact is not None:
-        for k, unit in CONTACT_SCALARS.items():
-            cols[f"{CONTACT_COLUMNS.get(k, k)} [{unit}]"] = h.contact.scalars[k]
+        for k, unit in {**CONTACT_SCALARS, **ELASTIC_SCALARS}.items():
+            if k in h.contact.scalars:
+                cols[f"{CONTACT_COLUMNS.get(k, k)} [{unit}]"] = h.contact.scalars[k]
     cols["newton_iterations [-]"] = h.newton_iterations
     cols["cutbacks [-]"] = h.cutbacks
     return cols
@@ -368,8 +370,9 @@ class FEResult:
                     ds(cg, "node", c.nodes, "-")
                     for k in ("x", "y", "S"):
                         ds(cg, k, getattr(c, k), "m")
-                    for k, unit in CONTACT_SCALARS.items():
-                        ds(cg, k, c.scalars[k], unit)
+                    for k, unit in {**CONTACT_SCALARS, **ELASTIC_SCALARS}.items():
+                        if k in c.scalars:
+                            ds(cg, k, c.scalars[k], unit)
                     for k, unit in CONTACT_FIELDS.items():
                         ds(cg, k, c.fields[k], unit)
         return path
@@ -412,7 +415,7 @@ def read_history(path: str | Path) -> tuple[FEHistory, dict]:
         if "contact" in f:
             cg = f["contact"]
             contact = ContactHistory(nodes=cg["node"][()], x=cg["x"][()], y=cg["y"][()], S=cg["S"][()],
-                                     scalars={k: cg[k][()] for k in CONTACT_SCALARS},
+                                     scalars={k: cg[k][()] for k in (*CONTACT_SCALARS, *ELASTIC_SCALARS) if k in cg},
                                      fields={k: cg[k][()] for k in CONTACT_FIELDS})
         hist = FEHistory(
             t=f["time"][()], plate_U2=f["plate_U2"][()], plate_RF2=f["plate_RF2"][()],

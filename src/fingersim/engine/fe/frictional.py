@@ -330,7 +330,10 @@ class FrictionalSolver:
         status = natural.state if not released else np.full(self.m, OPEN, dtype=np.int8)
         closed = status != OPEN
         visc = self.visc_new.copy() if self.asm.viscous else state.visc
-        work = state.friction_work - float(np.dot(lam_T, kin.uT))
+        # friction work of the increment by the trapezoidal rule, as the drive's work: the two
+        # agree exactly in steady sliding, and to second order in the increment otherwise
+        lam_T_start = state.lam_T if len(state.lam_T) == m else np.zeros(m)
+        work = state.friction_work - float(np.dot(0.5 * (lam_T + lam_T_start), kin.uT))
         slip = state.slip + np.where(closed, np.abs(kin.uT), 0.0)
         if released:
             d = d.copy()

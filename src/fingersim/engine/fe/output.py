@@ -199,6 +199,10 @@ CONTACT_SCALARS = {  # ContactHistory.scalars: name -> unit
     "friction_dissipation": "J",  # since t = 0
     "external_work": "J",  # of the drive on the indenter since t = 0 (trapezoidal in time)
 }
+ELASTIC_SCALARS = {  # ContactHistory.scalars of an elastic model only
+    "strain_energy": "J",  # stored in the skin
+    "work_balance": "J",  # external_work - strain_energy - friction_dissipation: 0 up to the time steps' error
+}
 CONTACT_FIELDS = {  # ContactHistory.fields: (n, m) per surface node and increment, Abaqus names
     "CSTATUS": "0 open/1 stick/2 slip", "CPRESS": "Pa", "CSHEAR": "Pa", "CSLIP": "m", "COPEN": "m",
 }
@@ -213,7 +217,8 @@ class ContactHistory:
     first node); ``scalars`` (:data:`CONTACT_SCALARS`) (n,) each; ``fields``
     (:data:`CONTACT_FIELDS`) (n, m) each: ``CSTATUS`` (open / stick / slip), ``CPRESS`` and
     ``CSHEAR`` [Pa] (the multipliers over the node's reference area; CSHEAR along the object's
-    tangent, on the skin), ``CSLIP`` [m] accumulated slip, ``COPEN`` [m] the weighted gap."""
+    tangent, on the skin), ``CSLIP`` [m] accumulated slip, ``COPEN`` [m] the weighted gap. An
+    elastic model adds :data:`ELASTIC_SCALARS` (the strain energy and the work balance)."""
 
     nodes: np.ndarray
     x: np.ndarray
@@ -227,11 +232,14 @@ class ContactHistory:
         m = len(self.nodes)
         for name in ("x", "y", "S"):
             setattr(self, name, _float_array(f"contact {name}", getattr(self, name), (m,)))
-        if set(self.scalars) != set(CONTACT_SCALARS) or set(self.fields) != set(CONTACT_FIELDS):
+        keys = set(self.scalars)
+        if keys not in (set(CONTACT_SCALARS), set(CONTACT_SCALARS) | set(ELASTIC_SCALARS)) or \
+                set(self.fields) != set(CONTACT_FIELDS):
             raise ValueError(f"contact history: scalars {sorted(self.scalars)}, fields {sorted(self.fields)}; "
                              f"expected {list(CONTACT_SCALARS)} and {list(CONTACT_FIELDS)}")
         n = len(next(iter(self.scalars.values())))
-        self.scalars = {k: _float_array(f"contact {k}", self.scalars[k], (n,)) for k in CONTACT_SCALARS}
+        self.scalars = {k: _float_array(f"contact {k}", self.scalars[k], (n,))
+                        for k in (*CONTACT_SCALARS, *ELASTIC_SCALARS) if k in keys}
         fields = {}
         for k in CONTACT_FIELDS:
             if k == "CSTATUS":

@@ -28,7 +28,7 @@ from fingersim.engine.fe.elements import element_type, nodal_average
 from fingersim.engine.fe.frictional import SlideState
 from fingersim.engine.fe.friction import OPEN, STICK
 from fingersim.engine.fe.mortar import SegmentContact
-from fingersim.engine.fe.output import CONTACT_FIELDS, CONTACT_SCALARS, ContactHistory, FEFrame, FEHistory, \
+from fingersim.engine.fe.output import CONTACT_FIELDS, CONTACT_SCALARS, ELASTIC_SCALARS, ContactHistory, FEFrame, FEHistory, \
     FEOutput, tensor_shear
 from fingersim.engine.fe.state import Increment, RunLog
 from fingersim.errors import SimulationError
@@ -71,7 +71,9 @@ class Recorder:
         self.contact = contact
         if contact is not None:
             self._c_order, self._c_S = surface_order(contact)
-            self._c_rows: dict[str, list] = {k: [] for k in (*CONTACT_SCALARS, *CONTACT_FIELDS)}
+            self._elastic = not self._full.viscous
+            extra = ELASTIC_SCALARS if self._elastic else {}
+            self._c_rows: dict[str, list] = {k: [] for k in (*CONTACT_SCALARS, *extra, *CONTACT_FIELDS)}
 
     def _is_frame(self, t: float) -> bool:
         return any(abs(t - tf) <= 1e-9 * max(1.0, tf) for tf in self.frame_times) or \
@@ -163,8 +165,13 @@ class Recorder:
             RF_prev = np.array([rows["RF1"][-1], rows["RF2"][-1]])
             work = rows["external_work"][-1] + float(0.5 * (RF_prev + st.RF) @ (st.U - U_prev))
         drive = self.model.indenter
-        return {"U1": float(st.U[0]), "U2": float(st.U[1]), "RF1": float(st.RF[0]), "RF2": float(st.RF[1]),
-                "normal_force": float(drive.pressing * st.RF[1]), "tangential_force": float(st.RF[0]),
+        energy = {}
+        if self._elastic:
+            psi = self._full.strain_energy(st.u)
+            energy = {"strain_energy": psi, "work_balance": work - psi - float(st.friction_work)}
+        return {**energy, "U1": float(st.U[0]) + 0.0, "U2": float(st.U[1]) + 0.0, "RF1": float(st.RF[0]) + 0.0,
+                "RF2": float(st.RF[1]) + 0.0, "normal_force": float(drive.pressing * st.RF[1]) + 0.0,
+                "tangential_force": float(st.RF[0]) + 0.0,
                 "contact_width": width, "stuck_width": stuck, "stick_ratio": stuck / width if width > 0 else 0.0,
                 "friction_dissipation": float(st.friction_work), "external_work": work,
                 "CSTATUS": st.status[o].copy(), "CPRESS": (st.lam_N / area)[o], "CSHEAR": (st.lam_T / area)[o],
@@ -178,7 +185,8 @@ class Recorder:
         X = self.model.mesh.nodes[c.nodes[o]]
         r = self._c_rows
         return ContactHistory(nodes=c.nodes[o], x=X[:, 0], y=X[:, 1], S=self._c_S,
-                              scalars={k: np.array(r[k], dtype=float) for k in CONTACT_SCALARS},
+                              scalars={k: np.array(r[k], dtype=float) for k in (*CONTACT_SCALARS, *ELASTIC_SCALARS)
+                                       if k in r},
                               fields={k: np.array(r[k]).reshape(len(r["U1"]), len(o)) for k in CONTACT_FIELDS})
 
     @property
