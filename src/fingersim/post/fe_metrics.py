@@ -39,6 +39,9 @@ from typing import Iterable, Mapping, Sequence
 import numpy as np
 
 from fingersim.case.fe import FECase, phases
+from fingersim.errors import CaseError
+from fingersim.model.fe.build import build_mesh
+from fingersim.post.contact_metrics import UNITS as CONTACT_UNITS, contact_summary
 
 READINGS = ("unload_start", "release")
 ROUND_OFF = 1e-9  # [-] a strain this small against the run's peak is zero (an elastic skin's at release)  # the two readings of the recovery reference instant
@@ -61,6 +64,8 @@ UNITS = {
     "factorizations": "-", "n_dof": "-",
     # study rows
     "skin_thickness": "m", "recovery_time_unload_start": "s", "recovery_time_release": "s",
+    # against a shaped indenter: the "contact" block (fingersim.post.contact_metrics)
+    **CONTACT_UNITS,
 }
 
 
@@ -326,12 +331,23 @@ def fe_summary(history, frames: Iterable = (), protocol: Protocol = CREEP_PROTOC
 
 def run_summary(case, output, protocol: Protocol, *, no_recovery: bool = False, status: str = "ok",
                 message: str | None = None, warnings: Sequence[str] = (), case_hash: str = "",
-                version: str = "") -> dict:
+                version: str = "", mesh=None) -> dict:
     """The summary of an FE run: :func:`fe_summary` of its output (an
     :class:`~fingersim.engine.fe.output.FEOutput`), its status, cost and provenance. A load that
-    is never released (``no_recovery``) has no recovery times or residual strain to report."""
+    is never released (``no_recovery``) has no recovery times or residual strain to report.
+    Against a shaped indenter, a ``contact`` block
+    (:func:`fingersim.post.contact_metrics.contact_summary`); ``mesh``: the run's (for the places
+    of the peak stresses; built again from the case when not given)."""
     stats = output.statistics()
     summary = fe_summary(output.history, output.frames, protocol, wall_time=stats["wall_time"])
+    if output.history.contact is not None:
+        indenter = getattr(case, "indenter", None)
+        mu = float(indenter.mu) if indenter is not None else 0.0
+        summary["contact"] = contact_summary(output.history, output.frames, mu=mu,
+                                             positions=reference_positions(case, output, mesh))
+        if indenter is not None and indenter.n != 1.0:
+            summary["contact"]["mu_note"] = (f"mu(p) = mu (p/p0)^(n-1) with n = {indenter.n:g}: Q/(mu P) uses "
+                                             f"mu = {mu:g}, the coefficient at p0")
     summary.update({"status": status, "message": message, "case": case.name,
                     **{k: v for k, v in stats.items() if k != "wall_time"}})
     if no_recovery:
@@ -345,6 +361,30 @@ def run_summary(case, output, protocol: Protocol, *, no_recovery: bool = False, 
     summary.update({"warnings": list(warnings), "case_hash": case_hash, "fingersim_version": version})
     summary["units"] = units_table(summary)
     return summary
+
+
+def reference_positions(case, output, mesh=None) -> np.ndarray | None:
+    """(n_node, 2) [m] the reference node positions of the run's mesh (``mesh``, else built again
+    from the case), checked against the contact history's surface nodes; None when they cannot
+    be had or do not match the frames."""
+    frames = list(output.frames)
+    if not frames:
+        return None
+    if mesh is None:
+        try:
+            mesh = build_mesh(case)
+        except (CaseError, OSError, ValueError, RuntimeError):
+            return None
+    X = np.asarray(mesh.nodes, dtype=float)
+    if X.ndim != 2 or X.shape != (frames[0].n_node, 2):
+        return None
+    c = output.history.contact
+    if c is not None and len(c.nodes):
+        scale = max(1.0, float(np.max(np.abs(X))))
+        if np.max(c.nodes) >= len(X) or not np.allclose(X[c.nodes], np.column_stack([c.x, c.y]), rtol=0.0,
+                                                        atol=1e-12 * scale):
+            return None
+    return X
 
 
 def units_table(summary: Mapping) -> dict[str, str]:

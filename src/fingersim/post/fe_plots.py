@@ -7,6 +7,8 @@ r"""Figures of an FE run and of the materials x thicknesses study (matplotlib, A
 * :func:`plot_contours`: LE22 (or another nodal field) on the deformed mesh at chosen times;
 * :func:`plot_plate`: the plate's force, displacement, control mode, the contact half-width and
   the solver's effort;
+* against a shaped indenter, the contact figures of :mod:`fingersim.post.contact_plots`
+  (``contact_map.png``, ``contact_profiles.png``, ``stick_ratio.png``);
 * :func:`study_figure`: recovery times (both readings) and residual LE22 against skin thickness,
   per material, with the paper's qualitative findings marked.
 
@@ -23,6 +25,7 @@ from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
+from fingersim.post import contact_plots
 from fingersim.post.fe_metrics import READINGS, CREEP_PROTOCOL, Protocol, recoveries
 from fingersim.post.figures import pyplot as _plt, save_png as _save
 from fingersim.results.fe import I12, LE_COMPONENTS, S_COMPONENTS, frames_at
@@ -42,7 +45,8 @@ FIGURES = ("U2_sensors.png", "LE22_sensors.png", "plate.png", "LE22_contours.png
 
 def figures(result, out: Path) -> list[Path]:
     """The figures of an FE run (:class:`~fingersim.results.fe.FEResult`) into ``out``: U2 and LE22
-    at the sensors, the plate, LE22 contours at the protocol's instants (its own load table's)."""
+    at the sensors, the plate, LE22 contours at the protocol's instants (its own load table's);
+    with a contact history, the contact figures (:func:`fingersim.post.contact_plots.figures`)."""
     summary = result.full_summary()
     protocol = Protocol.from_dict(summary["protocol"]) if summary.get("protocol") else CREEP_PROTOCOL
     h, name = result.history, result.case_name
@@ -53,6 +57,12 @@ def figures(result, out: Path) -> list[Path]:
         times = (protocol.t_load_end, protocol.t_unload_start, protocol.t_release,
                  protocol.t_release + protocol.residual_delay)
         paths.append(plot_contours(result.mesh, result.frames, out / FIGURES[3], times=times, title=name))
+    if h.contact is not None:
+        block = summary.get("contact") or {}
+        mu = block.get("mu")
+        if mu is None:
+            mu = getattr(getattr(result.case, "indenter", None), "mu", 0.0)
+        paths += contact_plots.figures(h, out, mu=float(mu), title=name)
     return paths
 
 def sub_triangles(mesh) -> np.ndarray:
