@@ -20,7 +20,10 @@ accumulated slip and the dissipation follow the increments.
 
 Newton: every iteration linearises each node in its current state (open, stick, slip: the
 generalised Jacobian of the semi-smooth functions, consistent, so convergence is quadratic once
-the states settle) and solves the whole system with SuperLU. The exit test is the max-norm of
+the states settle) and solves the whole system, on one sparse pattern for the run, with the
+FE engine's linear solver (:mod:`fingersim.engine.fe.linear`: the factors of an earlier
+iteration precondition GMRES for the exact correction; a change of states is a low-rank change
+of the matrix). The exit test is the max-norm of
 all the rows [N] (the complementarity rows of every node in the state its own multipliers and
 gap give, whatever state steered the last step) below ``tolerance`` x the force scale; the
 zeros do not depend on ``c_N``, ``c_T``, so the answer is exact, not a penalty approximation.
@@ -45,11 +48,11 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from fingersim.case.fe import Procedure
 from fingersim.engine.fe.assembly import CompositeAssembler
-from fingersim.engine.fe.friction import OPEN, SLIP, STICK, STATE_NAMES, Friction, flips, linearise, states
+from fingersim.engine.fe.friction import OPEN, SLIP, STICK, STATE_NAMES, Friction, flips, linearise
+from fingersim.engine.fe.linear import linear_solver
 from fingersim.engine.fe.mortar import Kinematics, SegmentContact
 from fingersim.engine.fe.newton import NewtonFailure
 from fingersim.engine.fe.sparse import FreeDofSystem
@@ -95,7 +98,7 @@ class Trace:
 class FrictionalSolver:
     """Semi-smooth Newton for one increment against ``model.indenter`` (module docstring)."""
 
-    def __init__(self, model: FEModel, procedure: Procedure):
+    def __init__(self, model: FEModel, procedure: Procedure, backend: str = "auto"):
         if model.indenter is None:
             raise ValueError("the model has no indenter")
         self.model = model
@@ -124,10 +127,18 @@ class FrictionalSolver:
         self.F_ref = max(max(forces, default=0.0), 1.0 if not forces else 1e-12)
         self.log = RunLog()
         self.trace = Trace()
-        self.linear_backend = "splu"
-        self.n_factorizations = 0
+        self._pattern()
+        self.solver = linear_solver(backend, saddle_point=True)
 
     # ---- control -------------------------------------------------------------------------------
+    @property
+    def linear_backend(self) -> str:
+        return self.solver.backend
+
+    @property
+    def n_factorizations(self) -> int:
+        return int(self.solver.n_factorizations)
+
     def modes(self, t: float) -> tuple[int, int]:
         """(tangential, normal) control modes at ``t`` [s]: force, displacement or released
         (the normal force back to zero: both axes held, the indenter following the surface)."""
@@ -187,30 +198,71 @@ class FrictionalSolver:
                 r_d[a] = self.c * (d[a] - d_target[a])
         return np.concatenate([r_u, r_d, lin.C[:, 0], lin.C[:, 1]])
 
-    def _matrix(self, data, kin, lam_N, lam_T, lin, modes) -> sp.csc_matrix:
-        E = self.E
-        nf = self.nf
-        K = sp.csr_matrix((data[self.sys.ff_gather], *self.sys.ff_pattern[::-1]), shape=(nf, nf))
-        K = sp.block_diag((K, sp.csr_matrix((2, 2))), format="csr")
-        Kc = self.contact.stiffness(kin, lam_N, lam_T)
-        if Kc.nnz:
-            K = K - Kc[E][:, E]
-        BN = kin.BN[:, E]
-        BT = kin.BT[:, E]
-        keep = np.ones(nf + 2)
-        fix = [a for a in range(2) if modes[a] != FORCE_CONTROL]
-        keep[[nf + a for a in fix]] = 0.0
-        D = sp.diags(keep)
-        top = sp.hstack([D @ K, -(D @ BN.T), -(D @ BT.T)])
-        if fix:
-            rows = np.array([nf + a for a in fix])
-            top = top + sp.csr_matrix((np.full(len(rows), self.c), (rows, rows)), shape=top.shape)
+    def _pattern(self) -> None:
+        """The system matrix's one CSR pattern for the run, and where each source's entries go.
+
+        Rows and columns: the free DOFs (nf), the indenter's two, lam_N (m), lam_T (m). The
+        sources: K_ff; the contact's face blocks of K_c; -B^T in the force rows; the
+        complementarity rows (their B part and their diagonal 2 x 2 in the multipliers of each
+        node), whatever the states (a state changes values, never the pattern, so the factors
+        of one iteration precondition the next: :mod:`fingersim.engine.fe.krylov`)."""
+        nf, m, c = self.nf, self.m, self.contact
+        n_sys = nf + 2 + 2 * m
+        ext = np.full(c.n_ext, -1, dtype=np.int64)
+        ext[self.free] = np.arange(nf)
+        ext[c.n_dof:] = (nf, nf + 1)
+        indptr, indices = self.sys.ff_pattern
+        rows_ff = np.repeat(np.arange(nf, dtype=np.int64), np.diff(indptr))
+        cols_ff = indices.astype(np.int64)
+        # K_c: the face blocks over the extended DOFs that are unknowns
+        kr, kc = ext[c._krow], ext[c._kcol]  # (k, 64)
+        self._kc_mask = ((kr >= 0) & (kc >= 0)).ravel()
+        # B entries: (k, 3, 8) -> owner node j, unknown column
+        owner = np.repeat(c.local[:, :, None], 8, axis=2).ravel()  # (k 24,)
+        col = np.broadcast_to(ext[c.dofs][:, None, :], (len(c.faces), 3, 8)).ravel()
+        self._b_mask = col >= 0
+        owner, col = owner[self._b_mask], col[self._b_mask]
+        self._b_owner = owner
+        lamN, lamT = nf + 2 + owner, nf + 2 + m + owner
+        j = np.arange(m, dtype=np.int64)
+        diag_rows = np.concatenate([nf + 2 + j, nf + 2 + j, nf + 2 + m + j, nf + 2 + m + j])
+        diag_cols = np.concatenate([nf + 2 + j, nf + 2 + m + j, nf + 2 + j, nf + 2 + m + j])
+        sources = [(rows_ff, cols_ff), (kr.ravel()[self._kc_mask], kc.ravel()[self._kc_mask]),
+                   (col, lamN), (col, lamT), (lamN, col), (lamT, col), (diag_rows, diag_cols),
+                   (np.array([nf, nf + 1]), np.array([nf, nf + 1]))]
+        R = np.concatenate([r for r, _ in sources])
+        C = np.concatenate([q for _, q in sources])
+        P = sp.csr_matrix((np.ones(len(R)), (R, C)), shape=(n_sys, n_sys))
+        P.sum_duplicates()
+        P.sort_indices()
+        keys = np.repeat(np.arange(n_sys, dtype=np.int64), np.diff(P.indptr)) * n_sys + P.indices
+        self._pos = np.searchsorted(keys, R * n_sys + C)
+        self._sizes = [len(r) for r, _ in sources]
+        self.A = sp.csr_matrix((np.zeros(P.nnz), P.indices.copy(), P.indptr.copy()), shape=(n_sys, n_sys))
+        self._axis_rows = [np.arange(P.indptr[nf + a], P.indptr[nf + a + 1]) for a in range(2)]
+        self._axis_diag = [int(np.searchsorted(keys, (nf + a) * n_sys + nf + a)) for a in range(2)]
+
+    def _matrix(self, data, kin, lam_N, lam_T, lin, modes) -> sp.csr_matrix:
+        """The system matrix (the shared ``self.A``, its data rewritten) at the current point,
+        the complementarity rows linearised in the states of ``lin``."""
+        m = self.m
         dC = lin.dC
-        cn = sp.hstack([sp.diags(dC[:, 0, 0]) @ BN + sp.diags(dC[:, 0, 1]) @ BT, sp.diags(dC[:, 0, 2]),
-                        sp.diags(dC[:, 0, 3])])
-        ct = sp.hstack([sp.diags(dC[:, 1, 0]) @ BN + sp.diags(dC[:, 1, 1]) @ BT, sp.diags(dC[:, 1, 2]),
-                        sp.diags(dC[:, 1, 3])])
-        return sp.vstack([top, cn, ct], format="csc")
+        bn = kin.bn.ravel()[self._b_mask]
+        bt = kin.bt.ravel()[self._b_mask]
+        own = self._b_owner
+        Ke = self.contact.stiffness_blocks(kin, lam_N, lam_T)
+        kc = -Ke.ravel()[self._kc_mask] if Ke is not None else np.zeros(self._sizes[1])
+        values = np.concatenate([
+            data[self.sys.ff_gather], kc, -bn, -bt,
+            dC[own, 0, 0] * bn + dC[own, 0, 1] * bt, dC[own, 1, 0] * bn + dC[own, 1, 1] * bt,
+            dC[:, 0, 2], dC[:, 0, 3], dC[:, 1, 2], dC[:, 1, 3], np.zeros(2)])
+        A = self.A
+        A.data[:] = np.bincount(self._pos, weights=values, minlength=A.nnz)
+        for a in range(2):
+            if modes[a] != FORCE_CONTROL:  # a prescribed axis: its row is c (d_a - d_a(t))
+                A.data[self._axis_rows[a]] = 0.0
+                A.data[self._axis_diag[a]] = self.c
+        return A
 
     # ---- one increment -------------------------------------------------------------------------
     def increment(self, state: SlideState, t: float, dt: float, guess=None) -> tuple[SlideState, np.ndarray, int]:
@@ -289,9 +341,10 @@ class FrictionalSolver:
             rhs = r if lin is natural else self._residual(res.f_int, kin, lam_N, lam_T, lin, t, modes, d, d_target)
             A = self._matrix(res.data, kin, lam_N, lam_T, lin, modes)
             t0 = _time.perf_counter()
+            self.solver.set_accuracy(None, atol=max(0.01 * tol, 1e-6 * norm))
             try:
-                dz = -spla.splu(A).solve(rhs)
-                self.n_factorizations += 1
+                self.solver.factor(A)
+                dz = -self.solver.solve(rhs)
             except RuntimeError as err:
                 raise NewtonFailure(f"singular tangent ({err})") from None
             self.log.factor_time += _time.perf_counter() - t0

@@ -134,8 +134,10 @@ class RecycledLU:
     """A direct solver (``inner``: factor / solve) whose factors precondition GMRES on later
     matrices of the same pattern (see the module docstring)."""
 
-    def __init__(self, inner, rtol: float = 1e-12, max_krylov: int = 30, refactor_after: int = 8):
+    def __init__(self, inner, rtol: float = 1e-12, max_krylov: int = 30, refactor_after: int = 8,
+                 verify: bool = False):
         self.inner = inner
+        self.verify = bool(verify)  # fresh factors precondition GMRES too (they may be perturbed)
         self.backend = f"{inner.backend}+gmres"
         self.rtol = float(rtol)
         self.max_krylov = int(max_krylov)
@@ -198,5 +200,12 @@ class RecycledLU:
             return x
         log.debug("GMRES did not converge in %d iterations: refactorising", k)
         self._refactor()
-        x = self.inner.solve(b)
+        if not self.verify:
+            return self.inner.solve(b)
+        # factors that may be perturbed (saddle-point systems): GMRES on the fresh ones too
+        x, k, ok = gmres_right(mv, ps, bw, rtol, self.max_krylov)
+        self.n_krylov += k
+        if not (ok and np.all(np.isfinite(x))):
+            raise RuntimeError(f"the correction did not converge in {k} GMRES iterations on fresh factors: "
+                               f"the matrix is singular or too ill-conditioned")
         return x

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from fingersim.engine.fe.krylov import RecycledLU
 from fingersim.engine.fe.reordered import ReorderedSplu
-from fingersim.engine.fe.sparse import LinearSolver
+from fingersim.engine.fe.sparse import PARDISO_IPARM_SADDLE, PERTURBED_OK, SPLU_OPTIONS, LinearSolver
 
 
 def default_backend() -> str:
@@ -30,13 +30,24 @@ def default_backend() -> str:
     return "pardiso"
 
 
-def linear_solver(backend: str = "auto") -> RecycledLU:
+def linear_solver(backend: str = "auto", saddle_point: bool = False) -> RecycledLU:
     """The linear solver behind Newton (``factor(A)``, ``solve(b)``, ``backend``,
     ``n_factorizations``): :class:`~fingersim.engine.fe.krylov.RecycledLU` around the backend
     ``"auto"`` (:func:`default_backend`), ``"splu"`` (SuperLU with the ordering kept per
     pattern), or another name of :class:`~fingersim.engine.fe.sparse.LinearSolver` (falling
-    back to splu if absent)."""
+    back to splu if absent). ``saddle_point``: for matrices with zero diagonals (the frictional
+    contact's system): PARDISO with scaling and matching
+    (:data:`~fingersim.engine.fe.sparse.PARDISO_IPARM_SADDLE`; perturbed pivots allowed, every
+    correction then converged by GMRES on the factors, fresh ones too), SuperLU with partial
+    pivoting."""
     if backend == "auto":
         backend = default_backend()
-    inner = ReorderedSplu() if backend == "splu" else LinearSolver(backend, fallback=True)
+    if saddle_point:
+        opts = {**SPLU_OPTIONS, "diag_pivot_thresh": 1.0, "SymmetricMode": False}
+        inner = ReorderedSplu(opts) if backend == "splu" else \
+            LinearSolver(backend, fallback=True, splu_options=opts,
+                         pardiso_iparm={**PARDISO_IPARM_SADDLE, PERTURBED_OK: True})
+        return RecycledLU(inner, verify=True)
+    else:
+        inner = ReorderedSplu() if backend == "splu" else LinearSolver(backend, fallback=True)
     return RecycledLU(inner)

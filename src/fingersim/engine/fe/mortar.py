@@ -84,6 +84,8 @@ class Kinematics:
     tangent: np.ndarray  # (k q, 2)
     kappa: np.ndarray  # (k q,) [1/m]
     gq: np.ndarray  # (k q,) [m] the gap at the quadrature points
+    bn: np.ndarray  # (k, 3, 8) [-] each face's entries of BN: rows its 3 nodes, columns its 8 DOFs
+    bt: np.ndarray  # (k, 3, 8) [-] the same of BT
 
 
 class SegmentContact:
@@ -184,19 +186,29 @@ class SegmentContact:
         shape = (m, self.n_ext)
         BN = sp.csr_matrix((bn.reshape(k, 24).ravel(), (self._brow.ravel(), self._bcol.ravel())), shape=shape)
         BT = sp.csr_matrix((bt.reshape(k, 24).ravel(), (self._brow.ravel(), self._bcol.ravel())), shape=shape)
-        return Kinematics(gN, uT, s, BN, BT, cl.normal, cl.tangent, cl.curvature, cl.g)
+        return Kinematics(gN, uT, s, BN, BT, cl.normal, cl.tangent, cl.curvature, cl.g, bn, bt)
 
     def stiffness(self, kin: Kinematics, lam_N: np.ndarray, lam_T: np.ndarray) -> sp.csr_matrix:
         """``K_c`` (n_ext, n_ext) sparse [N/m]: the derivative of the contact force
         ``B_N^T lam_N + B_T^T lam_T`` over the extended DOFs at fixed multipliers (its curvature
         terms; zero on a flat)."""
+        Ke = self.stiffness_blocks(kin, lam_N, lam_T)
+        if Ke is None:
+            return sp.csr_matrix((self.n_ext, self.n_ext))
+        k = len(self.faces)
+        return sp.csr_matrix((Ke.reshape(k, 64).ravel(), (self._krow.ravel(), self._kcol.ravel())),
+                             shape=(self.n_ext, self.n_ext))
+
+    def stiffness_blocks(self, kin: Kinematics, lam_N: np.ndarray, lam_T: np.ndarray) -> np.ndarray | None:
+        """(k, 8, 8) [N/m] each face's block of :meth:`stiffness` over its extended DOFs
+        (``dofs``), or None where the object has no curvature at any point."""
         k = len(self.faces)
         n = kin.normal.reshape(k, N_GAUSS, 2)
         t = kin.tangent.reshape(k, N_GAUSS, 2)
         kappa = kin.kappa.reshape(k, N_GAUSS)
         g = kin.gq.reshape(k, N_GAUSS)
         if not np.any(kappa):
-            return sp.csr_matrix((self.n_ext, self.n_ext))
+            return None
         lamN = np.einsum("kqa,ka->kq", self.c, lam_N[self.local])  # (k, q) [N] per point
         lamT = np.einsum("kqa,ka->kq", self.c, lam_T[self.local])
         den = 1.0 + kappa * g
@@ -204,6 +216,4 @@ class SegmentContact:
         nt = np.einsum("kqi,kqj->kqij", n, t)
         H = (lamN * kappa / den)[:, :, None, None] * tt \
             - (lamT * kappa / den ** 2)[:, :, None, None] * (nt + nt.transpose(0, 1, 3, 2))  # (k, q, 2, 2)
-        Ke = np.einsum("qiz,kqij,qjy->kzy", self.P, H, self.P)  # (k, 8, 8)
-        return sp.csr_matrix((Ke.reshape(k, 64).ravel(), (self._krow.ravel(), self._kcol.ravel())),
-                             shape=(self.n_ext, self.n_ext))
+        return np.einsum("qiz,kqij,qjy->kzy", self.P, H, self.P)  # (k, 8, 8)

@@ -247,27 +247,34 @@ class _Splu:
 
 # PARDISO iparm (0-based) for the FE tangents: see the module docstring
 PARDISO_IPARM = {1: 0, 7: 0, 9: 13, 10: 0, 12: 0}
+# for saddle-point systems (the frictional contact's: zero diagonals in the rows of closed
+# contact points): nonsymmetric scaling and weighted matching (iparm 11 and 13 in MKL's 1-based
+# numbering), which MKL recommends for such matrices; the FE tangents' settings perturb their pivots
+PARDISO_IPARM_SADDLE = {**PARDISO_IPARM, 10: 1, 12: 1}
+PERTURBED_OK = "perturbed_ok"  # a key of the iparm dicts here, not PARDISO's: perturbed pivots are accepted
 
 
 class _Pardiso:
     reuses_analysis = True
 
-    def __init__(self):
+    def __init__(self, iparm: dict | None = None):
         import pymklpardiso  # noqa: PLC0415  # lazy: an optional backend (MKL, 70 MB): imported only when selected
 
         self._pm = pymklpardiso
         self._s = None
+        self._iparm = dict(PARDISO_IPARM if iparm is None else iparm)
+        self._perturbed_ok = bool(self._iparm.pop(PERTURBED_OK, False))
 
     def factor(self, A: sp.csr_matrix, same_pattern: bool) -> None:
         if self._s is None or not same_pattern:
             if self._s is not None:
                 self._s.release()
             # analysis (phase 11) and the first numerical factorisation
-            self._s = self._pm.PardisoSolver(A, self._pm.MTYPE_REAL_NONSYM, iparms=PARDISO_IPARM)
+            self._s = self._pm.PardisoSolver(A, self._pm.MTYPE_REAL_NONSYM, iparms=self._iparm)
         else:
             self._s.refactor(A.data)  # phase 22 only: the stored analysis is reused
         perturbed = int(self._s.get_iparm_value(13))
-        if perturbed:
+        if perturbed and not self._perturbed_ok:
             raise RuntimeError(f"pardiso: {perturbed} perturbed pivot(s): the matrix is singular to 1e-13")
 
     def solve(self, b: np.ndarray) -> np.ndarray:
@@ -301,14 +308,15 @@ class LinearSolver:
 
     ``backend``: one of :data:`BACKENDS`. ``fallback=True`` falls back to ``"splu"`` (with a log
     warning) when the requested backend does not import; ``False`` raises. ``splu_options``: replaces :data:`SPLU_OPTIONS` (keys ``permc_spec``,
-    ``diag_pivot_thresh`` and SuperLU options).
+    ``diag_pivot_thresh`` and SuperLU options); ``pardiso_iparm``: replaces :data:`PARDISO_IPARM`.
     """
 
-    def __init__(self, backend: str = "splu", *, fallback: bool = False, splu_options: dict | None = None):
+    def __init__(self, backend: str = "splu", *, fallback: bool = False, splu_options: dict | None = None,
+                 pardiso_iparm: dict | None = None):
         if backend not in _IMPL:
             raise CaseError("linear_solver", backend, f"one of {', '.join(BACKENDS)}")
         try:
-            self._impl = _Pardiso() if backend == "pardiso" else _Splu(splu_options)
+            self._impl = _Pardiso(pardiso_iparm) if backend == "pardiso" else _Splu(splu_options)
         except Exception as exc:  # noqa: BLE001
             if not fallback:
                 raise CaseError("linear_solver", backend, f"a backend that imports here ({exc})") from exc
