@@ -27,6 +27,7 @@ bench: $(STAMP)
 
 bench-fe: $(STAMP)
 	$(PY) benchmarks/fe_creep.py
+	$(PY) benchmarks/fe_slide.py
 
 bench-sweep: $(STAMP)
 	$(PY) benchmarks/sweep_scaling.py

@@ -13,6 +13,7 @@ BENCH = Path(__file__).resolve().parents[2] / "benchmarks"
 QUICK = {
     "lumped_step.py": ["--quick"],
     "fe_creep.py": ["--quick", "--repeat", "1", "--no-peer"],
+    "fe_slide.py": ["--dof", "3000", "--repeat", "1"],
     "sweep_scaling.py": ["--quick"],
     "fit_material.py": ["--repeat", "1"],
 }

@@ -56,7 +56,7 @@ def run(model: FEModel, procedure: Procedure, frame_times, *, progress: Callable
     """
     t0 = _time.perf_counter()
     if model.indenter is not None:
-        solver = FrictionalSolver(model, procedure)
+        solver = FrictionalSolver(model, procedure, backend)
         recorder = Recorder(model, frame_times, reference=solver.asm.reference, contact=solver.contact)
         step = run_frictional_procedure
     else:
