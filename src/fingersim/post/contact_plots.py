@@ -137,7 +137,7 @@ def plot_contact_map(history, path: Path, *, mu: float = 0.0, coordinate: str = 
         ax.set_ylim(t_edges[0], t_edges[-1])
     a1.set_ylabel("time [s]")
     a1.set_title("contact state CSTATUS", fontsize=9)
-    a2.set_title("shear traction CSHEAR (along the object's tangent, on the skin)", fontsize=9)
+    a2.set_title("shear traction CSHEAR on the skin (positive towards +x)", fontsize=9)
     a1.legend(fontsize=7, loc="upper left", framealpha=0.85)
     fig.suptitle(_head(title, "contact state and shear over the surface and time"), fontsize=10)
     fig.tight_layout()
@@ -217,7 +217,7 @@ def plot_contact_profiles(history, path: Path, *, mu: float = 0.0, times: Sequen
     for ax in (a1, a2):
         ax.grid(alpha=0.3)
     a1.set_title("contact pressure", fontsize=9)
-    a2.set_title("shear traction (along the object's tangent, on the skin)", fontsize=9)
+    a2.set_title("shear traction on the skin (positive towards +x)", fontsize=9)
     fig.suptitle(_head(title, "contact pressure and shear profiles"), fontsize=10)
     fig.tight_layout()
     return _save(fig, path)

@@ -126,7 +126,10 @@ def linearise(g_N, u_T, lam_N, lam_T, friction: Friction, area, c_N: float, c_T:
     dC[k, 1, 1] = c_T
     # slip: the friction force is on the cone's edge, opposing the slip (along lam_T*)
     sign = np.where(lt >= 0.0, 1.0, -1.0)
-    lns = np.maximum(ln[s], 0.0)
+    # lam_N* > 0 in a slip state of its own; a state imposed by the caller (held against
+    # chattering) may have lam_N* <= 0: the branch's own smooth function, unclamped, keeps the
+    # Jacobian consistent there
+    lns = ln[s]
     C[s, 1] = lam_T[s] - mu_hat[s] * lns * sign[s]
     slope = friction.n * mu_hat[s]  # d(mu lam_N*)/d lam_N*
     dC[s, 1, 3] = 1.0

@@ -32,9 +32,11 @@ Steering (none of it changes the exit test):
 * under force control with no node closed, the node nearest the object is linearised closed
   (a force on an indenter touching nothing has no equilibrium);
 * a node whose state still flips twice within four iterations after the first twelve
-  (chattering, :func:`~fingersim.engine.fe.friction.flips`) is held in its state for the rest
-  of the attempt; if the attempt then converges to a point that violates that node's law, the
-  attempt fails naming the nodes, and the increment is cut back;
+  (chattering, :func:`~fingersim.engine.fe.friction.flips`): every node's state is held for the
+  rest of the attempt (a hysteresis on the state switch), the chattering ones in the last closed
+  state of their cycle; the attempt converges when every row passes the exit test in the held
+  states and no node violates its own law by more than :data:`CHATTER_BAND` of the largest nodal normal force
+  (logged); otherwise it fails naming the chattering nodes, and the increment is cut back;
 * released (the normal force back to zero under force control): every node open, the indenter
   held, and afterwards placed back on the surface at zero force (it follows the skin).
 """
@@ -67,6 +69,13 @@ CHATTER_WINDOW = 4  # [-] Newton iterations over which two state changes of a no
 # flat: corner and mid-side nodes alternate stick/slip over the first 5 iterations, and every
 # increment converges unaided within 10); a cycle that lasts beyond this is held
 CHATTER_START = 12
+# [-] x the largest nodal normal force: how far a held (chattering) node may violate its own law at
+# convergence. Measured on a slide over a grating (crest radius about one element): a node at the
+# contact edge cycles open <-> closed with ~1e-4 N either way and its neighbour at the stick/slip
+# boundary stick <-> slip with |lam_T| - mu lam_N = 2.5e-4 N, 4e-4 of the largest nodal force
+# (0.66 N): no state satisfies the discrete law exactly there; the band is the hysteresis of the
+# state switch
+CHATTER_BAND = 1e-3
 
 
 @dataclass
@@ -93,6 +102,7 @@ class Trace:
 
     norms: list[float] = field(default_factory=list)
     frozen: list[int] = field(default_factory=list)
+    violation: float = 0.0  # [N] the held nodes' largest violation of their law
 
 
 class FrictionalSolver:
@@ -287,6 +297,7 @@ class FrictionalSolver:
         history: list[np.ndarray] = []
         frozen = np.zeros(self.m, dtype=bool)
         held_state = np.zeros(self.m, dtype=np.int8)
+        chattering = np.zeros(0, dtype=np.int64)
         trace = Trace()
         iterations = 0
         nf, m = self.nf, self.m
@@ -300,6 +311,13 @@ class FrictionalSolver:
             r = self._residual(res.f_int, kin, lam_N, lam_T, exit_lin, t, modes, d, d_target)
             return res, kin, natural, r, float(np.abs(r).max())
 
+        def held_norm(res, kin, natural, lam_N, lam_T, d) -> float:
+            """The residual's max-norm in the held states (the merit once they are held)."""
+            st_h = natural.state.copy()
+            st_h[frozen] = held_state[frozen]
+            lin_h = self._laws(kin, lam_N, lam_T, st_h)
+            return float(np.abs(self._residual(res.f_int, kin, lam_N, lam_T, lin_h, t, modes, d, d_target)).max())
+
         try:
             res, kin, natural, r, norm = point(u, d, lam_N, lam_T)
         except NewtonFailure:
@@ -309,6 +327,7 @@ class FrictionalSolver:
             lam_N, lam_T = state.lam_N.copy(), state.lam_T.copy()
             res, kin, natural, r, norm = point(u, d, lam_N, lam_T)
         while True:
+            merit = held_norm(res, kin, natural, lam_N, lam_T, d) if frozen.any() else norm
             trace.norms.append(norm)
             log.debug("t = %.6g s: iteration %d, residual %.3e N, states %s", t, iterations, norm,
                       np.bincount(natural.state, minlength=3))
@@ -316,9 +335,30 @@ class FrictionalSolver:
                 raise NewtonFailure(f"non-finite residual at iteration {iterations}")
             if norm <= tol and iterations > 0:
                 break
+            if frozen.any() and iterations > 0:
+                # held nodes: converged in their held states, and their own law violated by no
+                # more than the band (a tension or a penetration force c g)
+                held_states = natural.state.copy()
+                held_states[frozen] = held_state[frozen]
+                lin_h = self._laws(kin, lam_N, lam_T, held_states)
+                r_h = self._residual(res.f_int, kin, lam_N, lam_T, lin_h, t, modes, d, d_target)
+                rows = np.arange(nf + 2, nf + 2 + 2 * m)
+                band = CHATTER_BAND * max(float(lam_N.max(initial=0.0)), 1e-6 * self.F_ref)
+                log.debug("t = %.6g s: held states: residual %.3e N, the law met to %.3e N (band %.3e N)", t,
+                          float(np.abs(r_h).max()), float(np.abs(r[rows]).max()), band)
+                if float(np.abs(r_h).max()) <= tol and float(np.abs(r[rows]).max()) <= band:
+                    trace.violation = float(np.abs(r[rows]).max())
+                    bad = np.zeros(m, dtype=bool)
+                    bad[chattering] = True
+                    log.info("t = %.6g s: the contact states held against the chattering of surface node(s) %s; "
+                             "the law met to %.3g N", t, self._names(bad), trace.violation)
+                    natural = lin_h
+                    break
             if iterations >= s.max_iterations:
                 if frozen.any():
-                    raise NewtonFailure(f"chattering: surface node(s) {self._names(frozen)} flip between states")
+                    bad = np.zeros(m, dtype=bool)
+                    bad[chattering] = True
+                    raise NewtonFailure(f"chattering: surface node(s) {self._names(bad)} flip between states")
                 worst = np.abs(r[nf + 2:]).reshape(2, m).max(axis=0)
                 bad = np.zeros(m, dtype=bool)
                 bad[np.argsort(worst)[-3:]] = True
@@ -333,9 +373,17 @@ class FrictionalSolver:
                 history.append(natural.state.copy())
                 new_chatter = np.setdiff1d(flips(history, CHATTER_WINDOW), np.flatnonzero(frozen)) \
                     if iterations >= CHATTER_START else np.zeros(0, dtype=np.int64)
-                if new_chatter.size:
-                    frozen[new_chatter] = True
-                    held_state[new_chatter] = natural.state[new_chatter]
+                if new_chatter.size and not frozen.any():
+                    # hold every node's state from here on (a smooth system: Newton converges
+                    # quadratically), the chattering ones in the last closed state of their cycle
+                    # (a small tension is a smaller error than a penetration)
+                    frozen[:] = True
+                    held_state[:] = natural.state
+                    window = np.array(history[-(CHATTER_WINDOW + 1):])
+                    for j in new_chatter:
+                        closed = window[:, j][window[:, j] != OPEN]
+                        held_state[j] = closed[-1] if closed.size else natural.state[j]
+                    chattering = new_chatter
                 steer[frozen] = held_state[frozen]
             lin = natural if np.array_equal(steer, natural.state) else self._laws(kin, lam_N, lam_T, steer)
             rhs = r if lin is natural else self._residual(res.f_int, kin, lam_N, lam_T, lin, t, modes, d, d_target)
@@ -365,16 +413,20 @@ class FrictionalSolver:
                     got = None
                     if not s.line_search:
                         raise
+                if got is not None and frozen.any():  # held states: they are the merit's
+                    got = (*got[:4], held_norm(got[0], got[1], got[2], trial[2], trial[3], trial[1]))
                 if got is not None and (best is None or got[4] < best[1][4]):
                     best = (trial, got)
-                if not s.line_search or (got is not None and got[4] < norm) or alpha <= 0.25 and best is not None:
+                if not s.line_search or (got is not None and got[4] < merit) or alpha <= 0.25 and best is not None:
                     break
                 alpha *= 0.5
                 if alpha < 1e-3:
                     raise NewtonFailure("line search failed: every step inverted an element")
             (u, d, lam_N, lam_T), (res, kin, natural, r, norm) = best
+            if frozen.any():
+                norm = float(np.abs(r).max())  # the natural norm, for the trace and the exit test
         if frozen.any():
-            trace.frozen = [int(x) for x in np.flatnonzero(frozen)]
+            trace.frozen = [int(x) for x in chattering]
         self.trace = trace
         f_int = res.f_int.copy()
         n = self.model.mesh.n_dof

@@ -216,8 +216,8 @@ class ContactHistory:
     reference positions, ``S`` (m,) [m] the reference arc length along the surface (from its
     first node); ``scalars`` (:data:`CONTACT_SCALARS`) (n,) each; ``fields``
     (:data:`CONTACT_FIELDS`) (n, m) each: ``CSTATUS`` (open / stick / slip), ``CPRESS`` and
-    ``CSHEAR`` [Pa] (the multipliers over the node's reference area; CSHEAR along the object's
-    tangent, on the skin), ``CSLIP`` [m] accumulated slip, ``COPEN`` [m] the weighted gap. An
+    ``CSHEAR`` [Pa] (the multipliers over the node's reference area; CSHEAR is the shear traction
+    on the skin along its surface, positive towards +x), ``CSLIP`` [m] accumulated slip, ``COPEN`` [m] the weighted gap. An
     elastic model adds :data:`ELASTIC_SCALARS` (the strain energy and the work balance)."""
 
     nodes: np.ndarray

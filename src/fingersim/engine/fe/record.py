@@ -174,7 +174,7 @@ class Recorder:
                 "tangential_force": float(st.RF[0]) + 0.0,
                 "contact_width": width, "stuck_width": stuck, "stick_ratio": stuck / width if width > 0 else 0.0,
                 "friction_dissipation": float(st.friction_work), "external_work": work,
-                "CSTATUS": st.status[o].copy(), "CPRESS": (st.lam_N / area)[o], "CSHEAR": (st.lam_T / area)[o],
+                "CSTATUS": st.status[o].copy(), "CPRESS": (st.lam_N / area)[o], "CSHEAR": (drive.pressing * st.lam_T / area)[o],
                 "CSLIP": st.slip[o].copy(), "COPEN": st.gap[o].copy()}
 
     def contact_history(self) -> ContactHistory | None:
