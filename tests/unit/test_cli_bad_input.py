@@ -59,6 +59,18 @@ CASES = [
     (FE + '[geometry]\ncontact_size = "1e-12 m"\n', "geometry.contact_size", ""),
     (FE + '[geometry]\nbone_height = "1e308 m"\n', "geometry.bone_height", ""),
     (FE + '[output]\nframes = ["1 s", "30 s"]\n', "output.frames[1]", "outside the step"),
+    # the shaped indenter, the supports, the layers
+    (FE + '[indenter]\nshape = "flat"\nmu = -0.1\n', "indenter.mu", ">= 0"),
+    (FE + '[indenter]\nshape = "cylinder"\nradius = "0 mm"\n', "indenter.radius", "> 0"),
+    (FE + '[indenter]\nshape = "braille"\nbase_diameter = "3 mm"\n', "indenter.base_diameter", "pitch"),
+    (FE + '[indenter]\nshape = "grating"\nwavelength = "1 mm"\namplitude = "0 mm"\nextent = "5 mm"\n',
+     "indenter.amplitude", "> 0"),
+    (FE + '[indenter]\nshape = "profile"\nx = ["0 mm", "1 mm", "0.5 mm"]\ny = ["0 mm", "0 mm", "0 mm"]\n',
+     "indenter.x[2]", "function of x"),
+    (FE + '[indenter]\nshape = "flat"\n[indenter.normal]\ncontrol = "force"\ntime = ["0 s", "1 s"]\n'
+          'force = ["0 N", "1 N"]\ndisplacement = ["0 mm", "1 mm"]\n', "indenter.normal.displacement", "not both"),
+    (FE + '[[boundary]]\nset = "nope"\nkind = "fixed"\n', "boundary[0].set", "node set"),
+    (FE + '[[geometry.layers]]\nthickness = "5 mm"\n', "geometry.layers[0].thickness", "thicker"),
     ('description = "' + "x" * 5_000_000 + '"\nbogus = 1\n' + LOAD, "bogus", "unknown key"),
     ('name = "' + "y" * 5_000_000 + '"\n' + LOAD, "name", "characters)"),
 ]
@@ -71,12 +83,22 @@ def test_bad_case_files(tmp_path, text, field, words):
     out = tmp_path / "out"
     t0 = time.perf_counter()
     for cmd in (("run", case, "--out", out), ("validate", case), ("show", case)):
-        if cmd[0] == "show" and field in ("geometry", "geometry.contact_size", "geometry.bone_height") \
+        if cmd[0] == "show" and field in ("geometry", "geometry.contact_size", "geometry.bone_height",
+                                          "boundary[0].set") \
                 or cmd[0] == "show" and words == "GiB":
-            continue  # show prints the resolved case: the mesh and the history's size are checked at run
+            continue  # show prints the resolved case: the mesh, its sets and the history's size are checked at run
         line = one_line_exit_2(invoke(*cmd), field, words)
         assert "x" * 200 not in line and "y" * 200 not in line
     assert time.perf_counter() - t0 < 60  # "10**10**8 N" is refused, not evaluated
+    assert not out.exists() and not list(tmp_path.glob(".out*"))
+
+
+def test_an_indenter_placed_inside_the_skin_is_refused_before_the_run(tmp_path):
+    """Known once the mesh is built: ``run`` refuses it (``validate`` checks what needs no mesh)."""
+    case = tmp_path / "case.toml"
+    case.write_text(FE + '[indenter]\nshape = "cylinder"\nradius = "5 mm"\nposition = ["0 mm", "6.5 mm"]\n')
+    out = tmp_path / "out"
+    one_line_exit_2(invoke("run", case, "--out", out), "indenter.position", "overlaps it by 0.0005 m")
     assert not out.exists() and not list(tmp_path.glob(".out*"))
 
 

@@ -276,3 +276,70 @@ def plot_stick_ratio(history, path: Path, *, mu: float, title: str | None = None
     ax.legend(fontsize=7, loc="lower left")
     fig.suptitle(_head(title, f"stick ratio through the tangential loading (μ = {mu:g})"), fontsize=10)
     return _save(fig, path)
+
+
+# ---------------------------------------------------------------------------------------------
+# the slide study
+# ---------------------------------------------------------------------------------------------
+
+def plot_study_stick_ratio(branches, path: Path) -> Path:
+    """The stick ratio [-] against Q/(mu P) [-] on the loading branch of every drag run of the
+    slide study (``branches``: (row, history) pairs, the row with ``material``, ``load_gf``
+    [gf] and ``mu``), one panel per coefficient, a colour per skin and a line style per load,
+    with the 2D Cattaneo-Mindlin curve and the linear decrease measured on human fingertips."""
+    plt = _plt()
+    mus = sorted({float(r["mu"]) for r, _ in branches}, reverse=True)
+    skins = sorted({str(r["material"]) for r, _ in branches})
+    loads = sorted({round(float(r["load_gf"])) for r, _ in branches})
+    colours = {s: f"C{i}" for i, s in enumerate(skins)}
+    styles = {g: ls for g, ls in zip(loads, ("-", "--", ":", "-."))}
+    fig, axes = plt.subplots(1, len(mus), figsize=(6.0 * len(mus), 4.8), squeeze=False)
+    qq = np.linspace(0.0, 1.0, 201)
+    for ax, mu in zip(axes[0], mus):
+        ax.plot(qq, cattaneo_mindlin(qq), color="0.2", lw=2.0, alpha=0.6, label="Cattaneo-Mindlin (2D): √(1 − Q/(μP))")
+        ax.plot(qq, 1.0 - qq, color="0.2", lw=1.2, ls=(0, (1, 2)),
+                label=f"1 − Q/(μP): human fingertips ({ANDRE_2011})")
+        for row, h in branches:
+            if float(row["mu"]) != mu or h.contact is None:
+                continue
+            br = loading_branch(h, mu)
+            if br is None:
+                continue
+            q = load_ratio(h, mu)
+            sr = h.contact.scalars["stick_ratio"]
+            sel = np.arange(br[0], br[1] + 1)
+            sel = sel[in_contact(h)[sel]]
+            ax.plot(q[sel], sr[sel], ls=styles[round(float(row["load_gf"]))], color=colours[str(row["material"])],
+                    lw=1.3, label=f"{row['material']}, {float(row['load_gf']):.0f} gf")
+        ax.set_xlim(0.0, 1.05)
+        ax.set_ylim(-0.03, 1.05)
+        ax.set_xlabel("tangential load ratio Q/(μP) [-]")
+        ax.set_ylabel("stick ratio: stuck / contact width [-]")
+        ax.set_title(f"μ = {mu:g}", fontsize=10)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=6.5, loc="lower left")
+    fig.suptitle("the FE fingertip dragged over a flat: stick ratio through the tangential loading", fontsize=10)
+    return _save(fig, path)
+
+
+def plot_study_textures(textures, path: Path) -> Path:
+    """RF1 [N] and S22 [kPa] at every sensor against the indenter's U1 [mm] for each texture
+    slide of the slide study (``textures``: dicts with ``case`` and ``history``)."""
+    plt = _plt()
+    fig, axes = plt.subplots(2, 1, figsize=(7.2, 6.4), sharex=True)
+    for i, t in enumerate(textures):
+        h = t["history"]
+        c = h.contact.scalars
+        moving = c["U1"] > 0.0
+        axes[0].plot(c["U1"][moving] * mm, c["RF1"][moving], color=f"C{i}", lw=1.2, label=t["case"])
+        for j, (name, q) in enumerate(h.sensors.items()):
+            axes[1].plot(c["U1"][moving] * mm, q["S22"][moving] * kPa, color=f"C{i}", ls=("-", "--", ":")[j % 3],
+                         lw=1.1, label=f"{t['case']}: S22 at {name}")
+    axes[0].set_ylabel("RF1, tangential force [N]")
+    axes[1].set_ylabel("S22 under the skin [kPa]")
+    axes[1].set_xlabel("indenter U1, slide distance [mm]")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle("the FE fingertip slid over braille dots and a grating", fontsize=10)
+    return _save(fig, path)
