@@ -16,9 +16,10 @@ Set-up (``fingertip_slide_340gf`` and its variants; docs/fe.md, "The slide study
   ramp beyond mu F_N has no quasi-static equilibrium): 2 mm for the artificial skins, to gross
   slip; 8 mm for the human upper set at mu = 0.8, to gross slip. The human sets are 10-25 times
   softer: at mu = 1.5 (both sets) and for the lower set at mu = 0.8 the drag stops short of gross
-  slip (2 and 2.5 mm), since dragged further the soft skin folds at the trailing edge of the
-  contact and the run stops there, naming the chattering nodes: the stick ratio is read on the
-  partial-slip branch they reach.
+  slip (1 mm for the upper set, 2.5 mm for the lower), since dragged further the soft skin's
+  trailing edge chatters between stick, slip and open (at 280 gf and mu = 1.5 the upper set
+  stops at 1.1 mm, naming the nodes): the stick ratio is read on the partial-slip branch they
+  reach.
 
 From each run: first slip under load and gross slip (time, Q/P), the apparent coefficient in
 gross slip, the stick ratio at Q/(mu P) = 0.25, 0.5, 0.75, the largest shear and von Mises
@@ -64,7 +65,7 @@ MUS = (1.5, 0.8)  # [-] the lumped finger's coefficient, and a skin-like one
 SKINS = {  # material -> {mu: drag distance} (module docstring)
     "gls40_silicone": {1.5: "2 mm", 0.8: "2 mm"},
     "poly74_45_polyurethane": {1.5: "2 mm", 0.8: "2 mm"},
-    "human_fingertip_oprisan2016_upper": {1.5: "2 mm", 0.8: "8 mm"},
+    "human_fingertip_oprisan2016_upper": {1.5: "1 mm", 0.8: "8 mm"},
     "human_fingertip_oprisan2016_lower": {1.5: "2.5 mm", 0.8: "2.5 mm"},
 }
 TEXTURES = ("fingertip_braille_slide", "fingertip_grating_slide")
