@@ -73,9 +73,9 @@ def test_every_shape_validates_into_si():
 
 def test_defaults_leave_the_plate_cases_alone_and_press_like_the_plate():
     assert parse_case({"engine": "fe"}).indenter is None
-    for name in fs.shipped_cases():
+    for name in fs.shipped_cases():  # the plate cases have no indenter; the indenter cases are named so
         case = fs.shipped_case(name)
-        assert getattr(case, "indenter", None) is None
+        assert (getattr(case, "indenter", None) is None) == (not name.startswith("fingertip_")), name
     ind = fe_case({"shape": "flat"}).indenter
     assert (ind.side, ind.position, ind.mu, ind.p0, ind.n, ind.tangential) == ("above", None, 0.0, None, 1.0, None)
     plate = parse_case({"engine": "fe"}).plate

@@ -71,6 +71,11 @@ CASES = [
           'force = ["0 N", "1 N"]\ndisplacement = ["0 mm", "1 mm"]\n', "indenter.normal.displacement", "not both"),
     (FE + '[[boundary]]\nset = "nope"\nkind = "fixed"\n', "boundary[0].set", "node set"),
     (FE + '[[geometry.layers]]\nthickness = "5 mm"\n', "geometry.layers[0].thickness", "thicker"),
+    (FE + '[[boundary]]\nset = "base"\nkind = "displacement"\n', "boundary[0].component", "needs component"),
+    (FE + '[[boundary]]\nset = "base"\nkind = "fixed"\ntime = ["0 s", "1 s"]\n', "boundary[0].time",
+     "displacement\" only"),
+    (FE + '[[boundary]]\nset = "base"\nkind = "displacement"\ncomponent = "y"\ntime = ["0 s", "1 s"]\n'
+          'displacement = ["0 mm"]\n', "boundary[0].displacement", "1 values for 2 times"),
     ('description = "' + "x" * 5_000_000 + '"\nbogus = 1\n' + LOAD, "bogus", "unknown key"),
     ('name = "' + "y" * 5_000_000 + '"\n' + LOAD, "name", "characters)"),
 ]

@@ -21,6 +21,7 @@ from scipy.optimize import brentq
 
 from fingersim.api import run
 from fingersim.case import parse_case
+from fingersim.case.paths import to_document
 from fingersim.materials import load_material
 from fingersim.model.fe.build import build_fe_model
 
@@ -99,3 +100,52 @@ def test_the_block_mesh_and_its_sets():
     assert np.array_equal(model.surface, mesh.node_sets["top"]) and model.h0 == H
     assert np.array_equal(X[mesh.sensors["surface"]], [W / 2, H])
     assert np.array_equal(X[mesh.sensors["centre"]], [W / 2, H / 2])
+
+
+# ---- prescribed displacement tables on node sets --------------------------------------------
+
+def test_a_prescribed_top_displacement_is_the_plate_in_displacement_control():
+    """The same discrete problem posed twice: the plate's constraint rows (frictionless, in
+    displacement control) or a ``[[boundary]]`` table u_y(t) on the top set with a flat indenter
+    moved clear above (U2 up, touching nothing). Every node on top is at the plate's U2 in both,
+    so the solutions agree to round-off and the top's reaction is the plate's RF2; both are the
+    plane-strain uniaxial closed form."""
+    plate = block_case("CPE8", "fbar")
+    table = parse_case({**to_document(plate),
+        "boundary": [{"set": "bottom", "kind": "roller_y"}, {"set": "left", "kind": "roller_x"},
+                     {"set": "top", "kind": "displacement", "component": "y", "time": ["0 s", "1 s"],
+                      "displacement": ["0 m", f"{D} m"]}],
+        "indenter": {"shape": "flat", "normal": {"control": "displacement", "time": ["0 s", "1 s"],
+                                                 "displacement": ["0 m", "1 mm"]}}})  # noqa: E128
+    a, b = run(plate), run(table)
+    ha, hb = a.history, b.history
+    assert np.array_equal(ha.t, hb.t)
+    assert np.abs(hb.contact.scalars["RF2"]).max() == 0.0  # the indenter moved clear
+    rf = -hb.boundary["top_y"]["RF"]  # the reaction holding the top down: the force pushing it
+    assert np.abs(rf - ha.plate_RF2).max() <= ROUND_OFF * ha.plate_RF2.max()
+    assert np.array_equal(hb.boundary["top_y"]["U"], np.interp(hb.t, [0.0, 1.0], [0.0, D]))
+    assert np.abs(b.frames[-1].u - a.frames[-1].u).max() <= ROUND_OFF * abs(D)
+    l1, p22 = uniaxial_plane_strain(1.0 + D / H)
+    assert rf[-1] == pytest.approx(-p22 * W * T, rel=1e-10)
+
+
+def test_a_sheared_top_is_held_where_its_table_says():
+    """u_x of the top follows its table, u_y of the top is free, the reaction is along x and
+    changes sign with the shear."""
+    base = block_case("CPE8", "fbar")
+
+    def sheared(sign):
+        return run(parse_case({**to_document(base),
+            "boundary": [{"set": "bottom", "kind": "fixed"},
+                         {"set": "top", "kind": "displacement", "component": "x", "time": ["0 s", "1 s"],
+                          "displacement": ["0 m", f"{sign * 0.2} mm"]}],
+            "indenter": {"shape": "flat", "normal": {"control": "displacement", "time": ["0 s", "1 s"],
+                                                     "displacement": ["0 m", "1 mm"]}}}))
+
+    right, left = sheared(+1), sheared(-1)
+    top = build_fe_model(base).mesh.node_sets["top"]
+    u = right.frames[-1].u
+    assert np.allclose(u[top, 0], 0.2e-3, rtol=0, atol=1e-15)
+    assert np.ptp(u[top, 1]) > 1e-7  # the top's u_y is free (it tilts and bulges)
+    rf_r, rf_l = right.history.boundary["top_x"]["RF"], left.history.boundary["top_x"]["RF"]
+    assert rf_r[-1] > 0.0 and rf_l[-1] == pytest.approx(-rf_r[-1], rel=1e-9)

@@ -171,21 +171,51 @@ class Material(Section):
                                      "(library name or file), covering every element; none: material.name")
 
 
-BOUNDARY_KINDS = ("fixed", "roller_x", "roller_y")
+BOUNDARY_KINDS = ("fixed", "roller_x", "roller_y", "displacement")
 
 
 class Boundary(Section):
     """A support on a named node set of the mesh (one ``[[boundary]]`` table).
 
     ``fixed``: u_x = u_y = 0 (Abaqus ENCASTRE / PINNED in 2D); ``roller_x``: u_x = 0, u_y free
-    (Abaqus XSYMM: symmetry about a plane x = const); ``roller_y``: u_y = 0, u_x free (YSYMM).
-    Without any ``[[boundary]]`` the geometry's own supports apply
-    (:data:`fingersim.model.fe.build.DEFAULT_SUPPORTS`)."""
+    (Abaqus XSYMM: symmetry about a plane x = const); ``roller_y``: u_y = 0, u_x free (YSYMM);
+    ``displacement``: one component (``component`` x or y) of every node of the set follows a
+    piecewise-linear table (``time``, ``displacement``; Abaqus *BOUNDARY with an *AMPLITUDE), the
+    other is free (a second table on the same set may drive it). Without any ``[[boundary]]`` the
+    geometry's own supports apply (:data:`fingersim.model.fe.build.DEFAULT_SUPPORTS`)."""
 
     set: Text = Field(..., description="a node set of the mesh (fingertip: base, bone, symmetry, surface; "
                       "block: bottom, top, left, right)")
     kind: Literal[BOUNDARY_KINDS] = Field(
-        ..., description="fixed: u_x = u_y = 0; roller_x: u_x = 0 (Abaqus XSYMM); roller_y: u_y = 0 (YSYMM)")
+        ..., description="fixed: u_x = u_y = 0; roller_x: u_x = 0 (Abaqus XSYMM); roller_y: u_y = 0 (YSYMM); "
+        "displacement: one component follows a table")
+    component: Literal["x", "y"] | None = Field(None, description="displacement: the component driven (u_x or u_y)")
+    time: list[Time] | None = Field(None, description="displacement: amplitude breakpoints [s]")
+    displacement: list[Length] | None = Field(None, description="displacement: the component's value [m] per time")
+
+    @model_validator(mode="after")
+    def _table(self):
+        if self.kind != "displacement":
+            for name in ("component", "time", "displacement"):
+                if getattr(self, name) is not None:
+                    raise field_error((name,), getattr(self, name), f"for kind = \"displacement\" only (this "
+                                      f"support is {self.kind})")
+            return self
+        for name in ("component", "time", "displacement"):
+            if getattr(self, name) is None:
+                raise field_error((name,), None, "kind = \"displacement\" needs component (x or y), time and "
+                                  "displacement tables")
+        if len(self.time) < 2:
+            raise field_error(("time",), self.time, "the amplitude needs at least two points")
+        if self.time[0] != 0.0:
+            raise field_error(("time", 0), self.time[0], "the amplitude must start at time 0 s")
+        for i, (a, b) in enumerate(zip(self.time, self.time[1:])):
+            if not b > a:
+                raise field_error(("time", i + 1), b, "amplitude times must increase strictly")
+        if len(self.displacement) != len(self.time):
+            raise field_error(("displacement",), self.displacement, f"{len(self.displacement)} values for "
+                              f"{len(self.time)} times")
+        return self
 
 
 class Plate(Section):

@@ -140,6 +140,10 @@ def history_columns(h: FEHistory) -> dict[str, np.ndarray]:
         for k, unit in {**CONTACT_SCALARS, **ELASTIC_SCALARS}.items():
             if k in h.contact.scalars:
                 cols[f"{CONTACT_COLUMNS.get(k, k)} [{unit}]"] = h.contact.scalars[k]
+    for name, q in h.boundary.items():
+        axis = "1" if name.endswith("_x") else "2"
+        cols[f"U{axis}_{name[:-2]} [m]"] = q["U"]
+        cols[f"RF{axis}_{name[:-2]} [N]"] = q["RF"]
     cols["newton_iterations [-]"] = h.newton_iterations
     cols["cutbacks [-]"] = h.cutbacks
     return cols
@@ -362,6 +366,13 @@ class FEResult:
                         sg.attrs["y [m]"] = float(mesh.nodes[node, 1])
                     for k, unit in SENSOR_QUANTITIES.items():
                         ds(sg, k, q[k], unit)
+                if h.boundary:
+                    bg = f.create_group("boundary")
+                    bg.attrs["layout"] = "one group per displacement table <set>_<component>: U its value, RF the reaction"
+                    for name, q in h.boundary.items():
+                        g2 = bg.create_group(name)
+                        ds(g2, "U", q["U"], "m")
+                        ds(g2, "RF", q["RF"], "N")
                 if h.contact is not None:
                     c = h.contact
                     cg = f.create_group("contact")
@@ -422,6 +433,7 @@ def read_history(path: str | Path) -> tuple[FEHistory, dict]:
             plate_control=f["plate_control"][()], contact_force=f["contact_force"][()],
             contact_half_width=f["contact_half_width"][()], sensors=sensors,
             newton_iterations=f["newton_iterations"][()], cutbacks=f["cutbacks"][()], contact=contact,
+            boundary={k: {q: f["boundary"][k][q][()] for q in ("U", "RF")} for k in f.get("boundary", {})},
         )
     return hist, attrs
 

@@ -290,6 +290,7 @@ class FrictionalSolver:
             u, d = state.u.copy(), state.U.copy()
             lam_N, lam_T = state.lam_N.copy(), state.lam_T.copy()
         d = np.where(held, d_target, d)
+        self.model.prescribe(u, t)  # the [[boundary]] displacement tables at t
         if released:
             lam_N[:] = 0.0
             lam_T[:] = 0.0
@@ -324,6 +325,7 @@ class FrictionalSolver:
             if guess is None:
                 raise
             u, d = state.u.copy(), np.where(held, d_target, state.U)  # the guess inverted an element
+            self.model.prescribe(u, t)
             lam_N, lam_T = state.lam_N.copy(), state.lam_T.copy()
             res, kin, natural, r, norm = point(u, d, lam_N, lam_T)
         while True:

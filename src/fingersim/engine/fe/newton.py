@@ -204,6 +204,7 @@ class Solver:
         d = state.d
         if u0 is not None:
             u, d = u0.copy(), (state.d if mode == RELEASED else d0)
+        m.prescribe(u, t)  # the [[boundary]] displacement tables at t
         if mode == RELEASED:
             active = np.zeros(n_surf, dtype=bool)
         else:
@@ -218,6 +219,7 @@ class Solver:
             if u0 is None:
                 raise
             u, d = state.u.copy(), state.d  # the predictor inverted an element: start from the state
+            m.prescribe(u, t)
             res = self._assemble(u, dt, state)
         if mode != RELEASED and u0 is not None and active0 is None:
             # the predictor may already penetrate: start with those nodes held

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -126,6 +126,9 @@ class FEHistory:
     newton_iterations: np.ndarray  # (n,) int per increment (0 in the t = 0 row)
     cutbacks: np.ndarray  # (n,) int per increment
     contact: ContactHistory | None = None  # against a shaped indenter: its motion and the contact's state
+    # per [[boundary]] displacement table "<set>_<component>": "U" (n,) [m] its value, "RF" (n,) [N]
+    # the reaction holding it (the sum of the internal force over its DOFs)
+    boundary: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
 
     def __post_init__(self):
         t = np.asarray(self.t, dtype=float)
@@ -170,6 +173,12 @@ class FEHistory:
                 check_finite(f"history sensor {name} {k}", arr, None, what="row")
                 sensors[name][k] = arr
         self.sensors = sensors
+        for name, q in self.boundary.items():
+            if sorted(q) != ["RF", "U"]:
+                raise ValueError(f"history boundary {name!r}: quantities {sorted(q)}, expected RF and U")
+            self.boundary[name] = {k: _float_array(f"history boundary {name} {k}", q[k], (n,)) for k in ("U", "RF")}
+            for k in ("U", "RF"):
+                check_finite(f"history boundary {name} {k}", self.boundary[name][k], None, what="row")
         if self.contact is not None and self.contact.n != n:
             raise ValueError(f"history contact: {self.contact.n} rows, the history has {n}")
 

@@ -93,6 +93,7 @@ def run_procedure(solver: Solver, frame_times, *, on_increment: Callable[[Increm
     s = solver.procedure
     state = solver.new_state()
     breaks = sorted(set(float(x) for x in model.amp_time if 0 < x <= model.duration)
+                    | {float(x) for x in model.prescribed_times() if 0 < x <= model.duration}
                     | {float(x) for x in frame_times if 0 < x <= model.duration} | {model.duration})
     if on_increment is not None:
         on_increment(Increment(state, state.visc, np.zeros(model.mesh.n_dof), model.mode(0.0),
@@ -157,13 +158,14 @@ def run_frictional_procedure(solver, frame_times, *, on_increment: Callable[[Inc
     state = solver.new_state()
     T = model.duration
     breaks = sorted({float(x) for x in solver.drive.breakpoints() if 0 < x <= T}
+                    | {float(x) for x in model.prescribed_times() if 0 < x <= T}
                     | {float(x) for x in frame_times if 0 < x <= T} | {T})
     if on_increment is not None:
         on_increment(Increment(state, state.visc, np.zeros(model.mesh.n_dof), solver.modes(0.0)[1],
                                IncrementRecord(0.0, 0.0, 0, 0, 0, 0.0)))
     dt = s.initial_increment
     prev, prev_dt = None, 0.0
-    tables = np.array(sorted(solver.drive.breakpoints()))
+    tables = np.union1d(solver.drive.breakpoints(), model.prescribed_times())
 
     def segment(t: float) -> int:
         return int(np.searchsorted(tables, t * (1 - 1e-12) - 1e-15, side="left"))

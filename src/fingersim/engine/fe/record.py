@@ -69,6 +69,7 @@ class Recorder:
         self._sens = {n: {"U2": [], "LE22": [], "S22": []} for n in self.names}
         self.frames: list[FEFrame] = []
         self.contact = contact
+        self._bc_rows: dict[str, dict[str, list]] = {p.name: {"U": [], "RF": []} for p in model.prescribed}
         if contact is not None:
             self._c_order, self._c_S = surface_order(contact)
             self._elastic = not self._full.viscous
@@ -142,6 +143,13 @@ class Recorder:
         if frame:
             self.frames.append(FEFrame(t=st.t, u=st.u.reshape(-1, 2).copy(), LE=tensor_shear(nodal_average(mesh, le)),
                                        S=nodal_average(mesh, sg), CPRESS=cpress, COPEN=copen))
+        for p in m.prescribed:  # the displacement tables: their value and the reaction that holds it
+            u_p, rf = float(p.axis.target(st.t)), float(inc.f_int[p.dofs].sum())
+            if not math.isfinite(rf):
+                raise SimulationError(f"history RF_{p.name} at t = {st.t:.6g} s: {rf!r}; refusing to record NaN/inf "
+                                      f"output (the increment is not recorded)", time=st.t)
+            self._bc_rows[p.name]["U"].append(u_p)
+            self._bc_rows[p.name]["RF"].append(rf)
         if self.contact is not None:
             for k, v in crow.items():
                 self._c_rows[k].append(v)
@@ -203,7 +211,8 @@ class Recorder:
             contact_half_width=np.array(r["hw"]),
             sensors={n: {k: np.array(v) for k, v in q.items()} for n, q in self._sens.items()},
             newton_iterations=np.array(r["it"], dtype=np.int64), cutbacks=np.array(r["cb"], dtype=np.int64),
-            contact=self.contact_history())
+            contact=self.contact_history(),
+            boundary={k: {q: np.array(v, dtype=float) for q, v in d.items()} for k, d in self._bc_rows.items()})
 
     def output(self, log: RunLog, *, linear_solver: str, factorizations: int, wall_time: float,
                status: str = "ok", message: str | None = None) -> FEOutput:

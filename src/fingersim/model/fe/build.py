@@ -24,7 +24,7 @@ from fingersim.model.fe.geometry import check_geometry, node_set_names, parametr
 from fingersim.model.fe.indenters import indenter_from_case
 from fingersim.model.fe.io import read_mesh, with_sensors
 from fingersim.model.fe.mesh import Mesh
-from fingersim.model.fe.model import Axis, FEModel, IndenterDrive, MaterialRegion
+from fingersim.model.fe.model import Axis, FEModel, IndenterDrive, MaterialRegion, Prescribed
 
 START_INSIDE_TOL = 1e-9  # [m] an indenter given a position may overlap the skin by this much
 
@@ -167,7 +167,7 @@ def held_dofs(mesh: Mesh, case: FECase) -> tuple[np.ndarray, np.ndarray]:
                 raise CaseError(field, case.geometry.mesh_file, f"the mesh needs a node set {name!r} (or give "
                                 f"[[boundary]] supports on its sets: {', '.join(sorted(ns)) or 'none'})")
             raise CaseError(field, name, f"a node set of the mesh: {', '.join(sorted(ns)) or 'none'}")
-        hx, hy = HELD[kind]
+        hx, hy = HELD[kind] if kind != "displacement" else _driven(case, field)
         if hx:
             x_held.append(ns[name])
         if hy:
@@ -193,6 +193,29 @@ def held_dofs(mesh: Mesh, case: FECase) -> tuple[np.ndarray, np.ndarray]:
     return fixed, ys
 
 
+def _driven(case: FECase, field: str) -> tuple[bool, bool]:
+    """(u_x, u_y) held by the displacement table of the ``[[boundary]]`` entry named by ``field``."""
+    b = case.boundary[int(field.split("[")[1].split("]")[0])]
+    return b.component == "x", b.component == "y"
+
+
+def prescribed_tables(mesh: Mesh, case: FECase) -> tuple[Prescribed, ...]:
+    """The ``[[boundary]]`` displacement tables as DOFs and amplitudes (``<set>_<component>``)."""
+    out = []
+    for i, b in enumerate(case.boundary):
+        if b.kind != "displacement":
+            continue
+        nodes = np.asarray(mesh.node_sets[b.set], dtype=np.int64)
+        dofs = 2 * nodes + (0 if b.component == "x" else 1)
+        out.append(Prescribed(f"{b.set}_{b.component}", dofs,
+                              Axis("displacement", np.asarray(b.time, dtype=float), np.asarray(b.displacement, dtype=float))))
+    names = [p.name for p in out]
+    for i, n in enumerate(names):
+        if n in names[:i]:
+            raise CaseError("boundary", n, "one displacement table per set and component")
+    return tuple(out)
+
+
 def build_fe_model(case: FECase, mesh: Mesh | None = None, material=None) -> FEModel:
     """The FE model of a case (``mesh``: given instead of built from the case; ``material``: one
     law for every element instead of the case's materials)."""
@@ -209,10 +232,10 @@ def build_fe_model(case: FECase, mesh: Mesh | None = None, material=None) -> FEM
         raise CaseError("geometry.mesh_file", case.geometry.mesh_file, "the mesh needs a node set 'surface'")
     fixed, y_held = held_dofs(mesh, case)
     surface = np.setdiff1d(ns["surface"], y_held)
-    if len(surface) == 0:
+    if len(surface) == 0 and case.indenter is None:
         raise CaseError("boundary", [f"{s} {k}" for s, k, _ in supports(case)],
                         "supports that leave u_y free somewhere on the surface (the plate's contact candidates)")
-    h0 = float(mesh.nodes[surface, 1].max())
+    h0 = float(mesh.nodes[surface if len(surface) else ns["surface"], 1].max())
     indenter = build_indenter(case, mesh) if case.indenter is not None else None
     p = case.plate
     values = p.force if p.control == "force" else p.displacement
@@ -220,7 +243,8 @@ def build_fe_model(case: FECase, mesh: Mesh | None = None, material=None) -> FEM
                    formulation=case.material.formulation, fixed=fixed, surface=surface, h0=h0,
                    control=p.control, amp_time=np.asarray(p.time, dtype=float),
                    amp_value=np.asarray(values, dtype=float), duration=case.procedure.duration,
-                   sensors=dict(mesh.sensors), regions=regions, indenter=indenter)
+                   sensors=dict(mesh.sensors), regions=regions, indenter=indenter,
+                   prescribed=prescribed_tables(mesh, case))
 
 
 def build_indenter(case: FECase, mesh: Mesh) -> IndenterDrive:

@@ -53,6 +53,15 @@ class Axis:
 
 
 @dataclass(frozen=True)
+class Prescribed:
+    """A displacement table on DOFs (a ``[[boundary]]`` of kind displacement)."""
+
+    name: str  # "<set>_<component>", e.g. "top_y"
+    dofs: np.ndarray  # (k,) int the DOFs driven (all in FEModel.fixed)
+    axis: Axis  # control "displacement": the value [m] of every DOF against time
+
+
+@dataclass(frozen=True)
 class IndenterDrive:
     """A rigid analytic indenter, its Coulomb law and its motion (instead of the plate).
 
@@ -95,6 +104,17 @@ class FEModel:
     sensors: dict[str, int]  # name -> node index
     regions: tuple[MaterialRegion, ...] = ()  # a law per element set, a partition of the elements
     indenter: IndenterDrive | None = None  # a shaped, frictional object instead of the plate
+    prescribed: tuple[Prescribed, ...] = ()  # displacement tables on DOFs of ``fixed``
+
+    def prescribe(self, u: np.ndarray, t: float) -> np.ndarray:
+        """``u`` (n_dof,) [m] with the prescribed DOFs set to their tables' values at ``t`` [s] (in place)."""
+        for p in self.prescribed:
+            u[p.dofs] = p.axis.target(t)
+        return u
+
+    def prescribed_times(self) -> np.ndarray:
+        """[s] the breakpoints of every prescribed table."""
+        return np.unique(np.concatenate([p.axis.time for p in self.prescribed])) if self.prescribed else np.zeros(0)
 
     def __post_init__(self):
         if self.regions and self.mesh is not None:
@@ -122,5 +142,7 @@ class FEModel:
         return FORCE_CONTROL if self.plate_target(t) > 0.0 else RELEASED
 
     def segment(self, t: float) -> int:
-        """Index k of the amplitude segment (t_k-1, t_k] holding ``t`` [s] (0 for t = 0)."""
-        return int(np.searchsorted(self.amp_time, t * (1 - 1e-12) - 1e-15, side="left"))
+        """Index k of the amplitude segment (t_k-1, t_k] holding ``t`` [s] (0 for t = 0), over the
+        breakpoints of the plate's table and of every prescribed displacement table."""
+        times = np.union1d(self.amp_time, self.prescribed_times()) if self.prescribed else self.amp_time
+        return int(np.searchsorted(times, t * (1 - 1e-12) - 1e-15, side="left"))
