@@ -10,6 +10,7 @@ from typer.testing import CliRunner
 from fingersim.cli import app
 from fingersim.materials import load_material
 from fingersim.post.material_plots import creep_response, uniaxial_curves
+from fingersim.results.fe import read_history
 from fingersim.studies.skin_recovery import STUDIES
 
 runner = CliRunner()
@@ -203,3 +204,52 @@ def test_input_errors_keep_their_bracketed_units(tmp_path):
     r = invoke("materials", "show", str(bad), "--out", str(tmp_path / "out"))
     assert r.exit_code == 2
     assert "relaxation time > 0 [s]" in r.output
+
+
+BEYOND_MU_P = """engine = "fe"
+name = "beyond_mu_P"
+[geometry]
+variant = "block"
+block_width = "8 mm"
+block_height = "4 mm"
+element_size = "0.5 mm"
+[material]
+name = "gls40_silicone"
+[indenter]
+shape = "cylinder"
+radius = "10 mm"
+mu = 0.3
+[indenter.normal]
+control = "force"
+time = ["0 s", "0.5 s", "1 s"]
+force = ["0 N", "1 N", "1 N"]
+[indenter.tangential]
+control = "force"
+time = ["0 s", "0.5 s", "1 s"]
+force = ["0 N", "0 N", "0.5 N"]
+[procedure]
+duration = "1 s"
+initial_increment = "0.05 s"
+max_increment = "0.05 s"
+min_increment = "1e-3 s"
+"""
+
+
+def test_a_slide_without_equilibrium_exits_1_with_the_time_the_nodes_and_the_last_converged_state(tmp_path):
+    """A tangential force ramped beyond mu P under force control: from Q = mu P on there is no
+    quasi-static equilibrium. The run stops at the minimum increment with exit 1, the time, the
+    nodes and the reason, and writes the run up to its last converged increment."""
+    case = tmp_path / "case.toml"
+    case.write_text(BEYOND_MU_P)
+    out = tmp_path / "out"
+    r = CliRunner().invoke(app, ["run", str(case), "--out", str(out)])
+    assert r.exit_code == 1, r.output
+    assert "Newton failed at t = 0.80" in r.stderr and "surface node(s)" in r.stderr
+    assert "exceeds mu x the normal force" in r.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "failed"
+    hist, _ = read_history(out / "history.h5")
+    Q, P = hist.contact.scalars["RF1"], hist.contact.scalars["normal_force"]
+    # the last converged state: at gross slip (on the cylinder RF1 also holds the normal forces' tilt,
+    # so it may pass mu P by a little)
+    assert 0.79 < hist.t[-1] < 0.802 and abs(Q[-1] / (0.3 * P[-1]) - 1.0) < 0.02

@@ -277,3 +277,34 @@ def test_the_work_balance_closes_at_second_order_in_the_increment(materials):
     orders = [math.log2(a / b) for a, b in zip(errors, errors[1:])]
     assert min(orders) >= 1.4, (errors, orders)
     assert errors[-1] <= 5e-4, errors
+
+
+# ---- ironing --------------------------------------------------------------------------------
+
+def test_ironing_a_block_is_steady_at_coulomb_and_converges_without_chattering(materials):
+    """A cylinder pressed 0.1 mm into an elastic block (displacement control) and slid 6 mm
+    across it. In steady sliding the stored energy is constant, so the drive's work goes into
+    friction: RF1 ΔU1 = mu sum lam_N |slip|, and with the skin under the contact stationary in the
+    cylinder's frame on average, RF1/RF2 = mu (the reference, to 2 %). The ripple is the contact
+    moving over the nodes (measured 1.8 % of mu peak to peak at 0.5 mm elements). No increment is
+    cut back (no chattering), and Newton takes at most 4 iterations on average (measured 2.7)."""
+    mu = 0.3
+    ind = {"shape": "cylinder", "radius": "10 mm", "mu": mu,
+           "normal": {"control": "displacement", "time": ["0 s", "1 s", "4 s"],
+                      "displacement": ["0 m", "-0.1 mm", "-0.1 mm"]},
+           "tangential": {"control": "displacement", "time": ["0 s", "1 s", "4 s"],
+                          "displacement": ["0 m", "0 m", "6 mm"]}}
+    out = simulate(block(materials["elastic"], ind, 4.0, width="16 mm", height="4 mm", max_increment="0.05 s",
+                         initial="0.05 s"))
+    h = out.history
+    c = h.contact.scalars
+    steady = (h.t > 2.0) & (h.t < 3.5)  # from 1.5 mm of slide to 1.5 mm before the block's edge
+    ratio = c["RF1"][steady] / c["normal_force"][steady]
+    assert np.all(c["stick_ratio"][steady] == 0.0)
+    assert abs(ratio.mean() / mu - 1.0) <= 0.02, ratio.mean()
+    assert np.ptp(ratio) <= 0.05 * mu, np.ptp(ratio)
+    assert h.cutbacks.sum() == 0
+    assert h.newton_iterations[1:].mean() <= 4.0
+    dW = np.diff(c["external_work"])[steady[1:]]
+    dD = np.diff(c["friction_dissipation"])[steady[1:]]
+    assert abs(dD.sum() / dW.sum() - 1.0) <= 0.01  # steady: the drive's work is dissipated

@@ -452,6 +452,18 @@ class FrictionalSolver:
                          modes=modes)
         return new, f_int, iterations
 
+    def hint(self, t: float) -> str:
+        """Why an increment to ``t`` [s] may have no solution, when the case says so ('' if not)."""
+        drive = self.drive
+        if drive.tangential.control != "force" or self.modes(t)[1] != FORCE_CONTROL or drive.n != 1.0:
+            return ""
+        Q, N = abs(drive.tangential.target(t)), drive.normal.target(t)
+        if Q > drive.mu0 * N:
+            return (f"; the tangential force {Q:.4g} N exceeds mu x the normal force ({drive.mu0:g} x {N:.4g} N): under "
+                    f"force control there is no equilibrium beyond gross slip (the object would accelerate): drive "
+                    f"indenter.tangential by a displacement table to slide")
+        return ""
+
     def resting(self, u: np.ndarray, d: np.ndarray) -> float:
         """The indenter's U2 [m] that puts it on the skin's surface at zero force (released)."""
         x = self.model.mesh.nodes[self.contact.nodes] + u.reshape(-1, 2)[self.contact.nodes]

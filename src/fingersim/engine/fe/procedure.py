@@ -198,7 +198,8 @@ def run_frictional_procedure(solver, frame_times, *, on_increment: Callable[[Inc
                 cutbacks += 1
                 if dt_try <= s.min_increment * 1.0001:
                     msg = (f"Newton failed at t = {t_new:.6g} s with the minimum increment "
-                           f"{dt_try:.3g} s: {why}; the last converged state (t = {state.t:.6g} s) is kept")
+                           f"{dt_try:.3g} s: {why}{solver.hint(t_new)}; the last converged state "
+                           f"(t = {state.t:.6g} s) is kept")
                     log.info(msg)
                     raise SimulationError(msg, time=t_new) from None
                 dt = max(s.min_increment, 0.25 * dt_try)
