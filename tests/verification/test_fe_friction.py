@@ -308,3 +308,45 @@ def test_ironing_a_block_is_steady_at_coulomb_and_converges_without_chattering(m
     dW = np.diff(c["external_work"])[steady[1:]]
     dD = np.diff(c["friction_dissipation"])[steady[1:]]
     assert abs(dD.sum() / dW.sum() - 1.0) <= 0.01  # steady: the drive's work is dissipated
+
+
+# ---- an object on either side -------------------------------------------------------------------
+
+def test_an_object_below_a_mirrored_block_is_the_object_above_mirrored(materials):
+    """The block mirrored about y = 0 (its skin facing -y) pressed and dragged by the object from
+    below (side = "below") is the original pressed from above, mirrored: the same RF1, the
+    opposite RF2 and U2, the same pressing force, contact pressures, shears (positive towards +x
+    in both) and states at every node."""
+    from dataclasses import replace as dc_replace
+
+    from fingersim.engine.fe import run as run_engine
+
+    def case(side):
+        ind = {"shape": "cylinder", "radius": "10 mm", "mu": 0.3, "side": side,
+               "normal": {"control": "force", "time": ["0 s", "1 s", "2 s"], "force": ["0 N", "1 N", "1 N"]},
+               "tangential": {"control": "displacement", "time": ["0 s", "1 s", "2 s"],
+                              "displacement": ["0 m", "0 m", "0.1 mm"]}}
+        return block(materials["elastic"], ind, 2.0, width="8 mm", height="4 mm", max_increment="0.1 s")
+
+    above = case("above")
+    mesh = build_fe_model(above).mesh
+    nodes = mesh.nodes * np.array([1.0, -1.0])
+    elems = mesh.elements[:, [0, 3, 2, 1, 7, 6, 5, 4]]  # counter-clockwise again (CPE8)
+    mirrored = dc_replace(mesh, nodes=nodes, elements=elems)
+    below = case("below")
+    a = run_engine(build_fe_model(above), above.procedure, [2.0]).history
+    b = run_engine(build_fe_model(below, mesh=mirrored), below.procedure, [2.0]).history
+    ca, cb = a.contact, b.contact
+    assert np.array_equal(a.t, b.t)
+    scale = float(np.abs(ca.scalars["RF2"]).max())
+    assert np.abs(cb.scalars["RF1"] - ca.scalars["RF1"]).max() <= 1e-9 * scale
+    assert np.abs(cb.scalars["RF2"] + ca.scalars["RF2"]).max() <= 1e-9 * scale
+    assert np.abs(cb.scalars["U2"] + ca.scalars["U2"]).max() <= 1e-9 * np.abs(ca.scalars["U2"]).max()
+    assert np.abs(cb.scalars["normal_force"] - ca.scalars["normal_force"]).max() <= 1e-9 * scale
+    ia, ib = np.argsort(ca.nodes), np.argsort(cb.nodes)
+    assert np.array_equal(ca.nodes[ia], cb.nodes[ib])
+    for k in ("CPRESS", "CSHEAR"):
+        fa, fb = ca.fields[k][:, ia], cb.fields[k][:, ib]
+        assert np.abs(fa - fb).max() <= 1e-8 * np.abs(ca.fields["CPRESS"]).max(), k
+    assert np.array_equal(ca.fields["CSTATUS"][:, ia], cb.fields["CSTATUS"][:, ib])
+    assert (ca.fields["CSTATUS"][-1] == SLIP).any() and ca.scalars["RF1"][-1] > 0.0
