@@ -350,3 +350,43 @@ def test_an_object_below_a_mirrored_block_is_the_object_above_mirrored(materials
         assert np.abs(fa - fb).max() <= 1e-8 * np.abs(ca.fields["CPRESS"]).max(), k
     assert np.array_equal(ca.fields["CSTATUS"][:, ia], cb.fields["CSTATUS"][:, ib])
     assert (ca.fields["CSTATUS"][-1] == SLIP).any() and ca.scalars["RF1"][-1] > 0.0
+
+
+def test_the_viscous_dissipation_of_a_stuck_press_is_the_prony_branches_closed_form(materials):
+    """A stuck block (mu = 10) pressed by U = 1 um over [0, 0.1] s and held to 2 s. Incompressible
+    and linear, the body's strain field has one shape (the correspondence principle), so it is a
+    1D standard solid: RF2 = K0 (U g_inf + sum_i F_i / (g_i K0)), branch i's force
+    F_i(t) = g_i K0 (U / t_r) tau_i (exp(-(t - min(t, t_r)) / tau_i) - exp(-t / tau_i)), and its
+    dashpot dissipates F_i^2 / (g_i K0 tau_i). K0 from the FE's RF2 at the end of the ramp; the
+    dissipation integrated by quadrature. The FE's viscous_dissipation (the Prony terms' branch
+    stresses at every integration point, trapezoidal in time) agrees to 5e-3 (measured 9e-4: the
+    compressibility, the finite strain and the time steps); it is 45 % of the drive's work at 2 s,
+    the rest stored."""
+    from scipy.integrate import quad
+
+    tr, T, U = 0.1, 2.0, 1e-6
+    ind = {"shape": "flat", "mu": 10.0,
+           "normal": {"control": "displacement", "time": ["0 s", f"{tr} s", f"{T} s"],
+                      "displacement": ["0 m", "-1 um", "-1 um"]}}
+    out = simulate(block(materials["viscous"], ind, T, max_increment="0.01 s", initial="0.005 s"))
+    h = out.history
+    c = h.contact.scalars
+    g, tau = np.array([0.3, 0.2]), np.array([0.1, 0.5])
+    k = int(np.argmin(np.abs(h.t - tr)))
+    R_tr = ((1.0 - g.sum()) * tr + np.sum(g * tau * (1.0 - np.exp(-tr / tau)))) / tr
+    K0 = abs(c["RF2"][k]) / (U * R_tr)
+
+    def branch(t, i):
+        return g[i] * K0 * (U / tr) * tau[i] * (np.exp(-(t - min(t, tr)) / tau[i]) - np.exp(-t / tau[i]))
+
+    def dissipated(t_end):
+        return sum(quad(lambda t: branch(t, i) ** 2 / (g[i] * K0 * tau[i]), 0.0, t_end, points=[tr], limit=200)[0]
+                   for i in range(2))
+
+    D = c["viscous_dissipation"]
+    assert np.all(np.diff(D) >= -1e-30) and D[0] == 0.0
+    for t_check in (tr, 0.5, T):
+        j = int(np.argmin(np.abs(h.t - t_check)))
+        ref = dissipated(h.t[j])
+        assert abs(D[j] / ref - 1.0) <= 5e-3, (h.t[j], D[j], ref, D[j] / ref - 1.0)
+    assert 0.1 < D[-1] / c["external_work"][-1] < 0.9

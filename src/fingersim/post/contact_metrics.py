@@ -54,7 +54,8 @@ UNITS = {  # of every key of the summary's contact block
     "Q_over_P_before": "-", "Q_over_muP": "-", "stick_ratio": "-", "stick_ratio_before": "-",
     "apparent_mu": "-", "gross_slip_rows": "-", "t_loading_start": "s", "t_loading_end": "s",
     "bracket": "-", "stress": "Pa", "node": "-", "x": "m", "y": "m", "t": "s",
-    "friction_dissipation": "J", "external_work": "J", "max_normal_force": "N",
+    "friction_dissipation": "J", "external_work": "J", "viscous_dissipation": "J", "strain_energy": "J",
+    "work_balance": "J", "max_normal_force": "N",
     "max_tangential_force": "N", "max_contact_width": "m", "max_abs_CSHEAR": "Pa",
 }
 
@@ -339,6 +340,9 @@ def contact_summary(history, frames: Iterable = (), *, mu: float, positions: np.
     s["max_mises_stress"] = stress_peak(frames, von_mises, positions)
     s["friction_dissipation"] = float(c.scalars["friction_dissipation"][-1])
     s["external_work"] = float(c.scalars["external_work"][-1])
+    for key in ("viscous_dissipation", "strain_energy", "work_balance"):  # viscoelastic / elastic skins
+        if key in c.scalars:
+            s[key] = float(c.scalars[key][-1])
     s["max_normal_force"] = float(np.max(P))
     s["max_tangential_force"] = float(np.max(Q))
     s["max_contact_width"] = float(np.max(c.scalars["contact_width"]))

@@ -98,6 +98,7 @@ from fingersim.engine.fe.output import (
     CONTACT_SCALARS,
     CONTROL_CODES,
     ELASTIC_SCALARS,
+    VISCOUS_SCALARS,
     I11,
     I12,
     I22,
@@ -137,7 +138,7 @@ def history_columns(h: FEHistory) -> dict[str, np.ndarray]:
     cols["contact_half_width [m]"] = h.contact_half_width
     cols[f"control_plate [{CONTROL_LABEL}]"] = h.plate_control
     if h.contact is not None:
-        for k, unit in {**CONTACT_SCALARS, **ELASTIC_SCALARS}.items():
+        for k, unit in {**CONTACT_SCALARS, **ELASTIC_SCALARS, **VISCOUS_SCALARS}.items():
             if k in h.contact.scalars:
                 cols[f"{CONTACT_COLUMNS.get(k, k)} [{unit}]"] = h.contact.scalars[k]
     for name, q in h.boundary.items():
@@ -381,7 +382,7 @@ class FEResult:
                     ds(cg, "node", c.nodes, "-")
                     for k in ("x", "y", "S"):
                         ds(cg, k, getattr(c, k), "m")
-                    for k, unit in {**CONTACT_SCALARS, **ELASTIC_SCALARS}.items():
+                    for k, unit in {**CONTACT_SCALARS, **ELASTIC_SCALARS, **VISCOUS_SCALARS}.items():
                         if k in c.scalars:
                             ds(cg, k, c.scalars[k], unit)
                     for k, unit in CONTACT_FIELDS.items():
@@ -426,7 +427,8 @@ def read_history(path: str | Path) -> tuple[FEHistory, dict]:
         if "contact" in f:
             cg = f["contact"]
             contact = ContactHistory(nodes=cg["node"][()], x=cg["x"][()], y=cg["y"][()], S=cg["S"][()],
-                                     scalars={k: cg[k][()] for k in (*CONTACT_SCALARS, *ELASTIC_SCALARS) if k in cg},
+                                     scalars={k: cg[k][()] for k in (*CONTACT_SCALARS, *ELASTIC_SCALARS, *VISCOUS_SCALARS)
+                                              if k in cg},
                                      fields={k: cg[k][()] for k in CONTACT_FIELDS})
         hist = FEHistory(
             t=f["time"][()], plate_U2=f["plate_U2"][()], plate_RF2=f["plate_RF2"][()],

@@ -208,6 +208,9 @@ CONTACT_SCALARS = {  # ContactHistory.scalars: name -> unit
     "friction_dissipation": "J",  # since t = 0
     "external_work": "J",  # of the drive on the indenter since t = 0 (trapezoidal in time)
 }
+VISCOUS_SCALARS = {  # ContactHistory.scalars of a viscoelastic model only
+    "viscous_dissipation": "J",  # dissipated in the Prony terms since t = 0 (engine/fe/record.py)
+}
 ELASTIC_SCALARS = {  # ContactHistory.scalars of an elastic model only
     "strain_energy": "J",  # stored in the skin
     "work_balance": "J",  # external_work - strain_energy - friction_dissipation: 0 up to the time steps' error
@@ -227,7 +230,8 @@ class ContactHistory:
     (:data:`CONTACT_FIELDS`) (n, m) each: ``CSTATUS`` (open / stick / slip), ``CPRESS`` and
     ``CSHEAR`` [Pa] (the multipliers over the node's reference area; CSHEAR is the shear traction
     on the skin along its surface, positive towards +x), ``CSLIP`` [m] accumulated slip, ``COPEN`` [m] the weighted gap. An
-    elastic model adds :data:`ELASTIC_SCALARS` (the strain energy and the work balance)."""
+    elastic model adds :data:`ELASTIC_SCALARS` (the strain energy and the work balance), a
+    viscoelastic one :data:`VISCOUS_SCALARS` (the viscous dissipation)."""
 
     nodes: np.ndarray
     x: np.ndarray
@@ -242,13 +246,14 @@ class ContactHistory:
         for name in ("x", "y", "S"):
             setattr(self, name, _float_array(f"contact {name}", getattr(self, name), (m,)))
         keys = set(self.scalars)
-        if keys not in (set(CONTACT_SCALARS), set(CONTACT_SCALARS) | set(ELASTIC_SCALARS)) or \
+        if keys not in (set(CONTACT_SCALARS), set(CONTACT_SCALARS) | set(ELASTIC_SCALARS),
+                        set(CONTACT_SCALARS) | set(VISCOUS_SCALARS)) or \
                 set(self.fields) != set(CONTACT_FIELDS):
             raise ValueError(f"contact history: scalars {sorted(self.scalars)}, fields {sorted(self.fields)}; "
                              f"expected {list(CONTACT_SCALARS)} and {list(CONTACT_FIELDS)}")
         n = len(next(iter(self.scalars.values())))
         self.scalars = {k: _float_array(f"contact {k}", self.scalars[k], (n,))
-                        for k in (*CONTACT_SCALARS, *ELASTIC_SCALARS) if k in keys}
+                        for k in (*CONTACT_SCALARS, *ELASTIC_SCALARS, *VISCOUS_SCALARS) if k in keys}
         fields = {}
         for k in CONTACT_FIELDS:
             if k == "CSTATUS":

@@ -28,7 +28,8 @@ from fingersim.engine.fe.elements import element_type, nodal_average
 from fingersim.engine.fe.frictional import SlideState
 from fingersim.engine.fe.friction import OPEN, STICK
 from fingersim.engine.fe.mortar import SegmentContact
-from fingersim.engine.fe.output import CONTACT_FIELDS, CONTACT_SCALARS, ELASTIC_SCALARS, ContactHistory, FEFrame, FEHistory, \
+from fingersim.engine.fe.output import CONTACT_FIELDS, CONTACT_SCALARS, ELASTIC_SCALARS, VISCOUS_SCALARS, \
+    ContactHistory, FEFrame, FEHistory, \
     FEOutput, tensor_shear
 from fingersim.engine.fe.state import Increment, RunLog
 from fingersim.errors import SimulationError
@@ -73,7 +74,8 @@ class Recorder:
         if contact is not None:
             self._c_order, self._c_S = surface_order(contact)
             self._elastic = not self._full.viscous
-            extra = ELASTIC_SCALARS if self._elastic else {}
+            extra = ELASTIC_SCALARS if self._elastic else VISCOUS_SCALARS
+            self._rate = 0.0  # [W] the viscous dissipation rate of the last recorded state
             self._c_rows: dict[str, list] = {k: [] for k in (*CONTACT_SCALARS, *extra, *CONTACT_FIELDS)}
 
     def _is_frame(self, t: float) -> bool:
@@ -102,7 +104,7 @@ class Recorder:
         sens = {n: {"U2": float(st.u[2 * m.sensors[n] + 1]), "LE22": self._at_node(le, n),
                     "S22": self._at_node(sg, n)} for n in self.names}
         if self.contact is not None:
-            crow = self._contact_row(st)
+            crow = self._contact_row(st, inc.record.dt)
             row = {"t": st.t, "U2": st.d, "RF2": crow["normal_force"], "mode": int(inc.mode),
                    "hw": 0.5 * crow["contact_width"], "it": inc.record.iterations, "cb": inc.record.cutbacks}
         else:
@@ -159,7 +161,7 @@ class Recorder:
             for k, v in q.items():
                 self._sens[n][k].append(v)
 
-    def _contact_row(self, st: SlideState) -> dict:
+    def _contact_row(self, st: SlideState, dt: float) -> dict:
         """The contact's scalars and per-node fields (in surface order) at a converged state."""
         c, o = self.contact, self._c_order
         area = c.weight * self.model.thickness  # (m,) [m^2]
@@ -173,10 +175,14 @@ class Recorder:
             RF_prev = np.array([rows["RF1"][-1], rows["RF2"][-1]])
             work = rows["external_work"][-1] + float(0.5 * (RF_prev + st.RF) @ (st.U - U_prev))
         drive = self.model.indenter
-        energy = {}
         if self._elastic:
             psi = self._full.strain_energy(st.u)
             energy = {"strain_energy": psi, "work_balance": work - psi - float(st.friction_work)}
+        else:  # the viscous dissipation: its rate by the trapezoidal rule over the increment
+            rate = viscous_dissipation_rate(self._full, st.visc)
+            before = rows["viscous_dissipation"][-1] if rows["viscous_dissipation"] else 0.0
+            energy = {"viscous_dissipation": before + 0.5 * (self._rate + rate) * dt}
+            self._rate = rate
         return {**energy, "U1": float(st.U[0]) + 0.0, "U2": float(st.U[1]) + 0.0, "RF1": float(st.RF[0]) + 0.0,
                 "RF2": float(st.RF[1]) + 0.0, "normal_force": float(drive.pressing * st.RF[1]) + 0.0,
                 "tangential_force": float(st.RF[0]) + 0.0,
@@ -193,8 +199,8 @@ class Recorder:
         X = self.model.mesh.nodes[c.nodes[o]]
         r = self._c_rows
         return ContactHistory(nodes=c.nodes[o], x=X[:, 0], y=X[:, 1], S=self._c_S,
-                              scalars={k: np.array(r[k], dtype=float) for k in (*CONTACT_SCALARS, *ELASTIC_SCALARS)
-                                       if k in r},
+                              scalars={k: np.array(r[k], dtype=float)
+                                       for k in (*CONTACT_SCALARS, *ELASTIC_SCALARS, *VISCOUS_SCALARS) if k in r},
                               fields={k: np.array(r[k]).reshape(len(r["U1"]), len(o)) for k in CONTACT_FIELDS})
 
     @property
@@ -244,3 +250,40 @@ def surface_order(contact: SegmentContact) -> tuple[np.ndarray, np.ndarray]:
     P = X[contact.nodes[order]]
     S = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(P, axis=0).T))])
     return order, S
+
+
+def viscous_dissipation_rate(asm: CompositeAssembler, visc: np.ndarray) -> float:
+    r"""[W] the rate of energy dissipation in the Prony terms of every viscoelastic part of ``asm``
+    at the history ``visc`` (ne, nq, 2n + 2, 4) [Pa] (:mod:`fingersim.materials.viscoelastic`).
+
+    Term i is a Maxwell branch of shear modulus ``g_i mu0`` and relaxation time ``tau_i``; its
+    stress is ``h_i = g_i S0iso - Q_i`` (the part of the instantaneous response it still carries),
+    its dashpot ``eta_i = g_i mu0 tau_i`` dissipates ``h_i : h_i / (2 eta_i)`` per unit reference
+    volume (the volumetric terms k_i alike with the bulk modulus; the shipped materials have
+    k = 0). Exact for linear viscoelasticity, the small-strain limit of the finite-strain model.
+    Voigt rows (11, 22, 12, 33): ``h : h = h11^2 + h22^2 + 2 h12^2 + h33^2``."""
+    total = 0.0
+    for part in asm.parts:
+        if not part.viscous:
+            continue
+        mat = part.material
+        g, k, tau = mat.terms[:, 0], mat.terms[:, 1], mat.terms[:, 2]
+        n = len(g)
+        st = visc[part.elements]  # (ne, nq, 2n + 2, 4)
+        w = part.wdet[part.elements] * part.thickness  # (ne, nq) [m^3]
+        base = mat.instantaneous
+        mu0 = float(np.sum(base.mu))
+        K0 = 2.0 / float(base.D[0]) if len(base.D) and base.D[0] > 0 else 0.0
+        for i in range(n):
+            for coef, modulus, row in ((g[i], 2.0 * mu0, 2 * n), (k[i], 3.0 * K0, 2 * n + 1)):
+                if not coef > 0.0 or not modulus > 0.0:
+                    continue
+                h = coef * st[:, :, row, :] - st[:, :, i if row == 2 * n else n + i, :]
+                hh = h[..., 0] ** 2 + h[..., 1] ** 2 + 2.0 * h[..., 2] ** 2 + h[..., 3] ** 2
+                # shear: h : h / (2 g mu0 tau); volumetric (p = tr h / 3): tr(h)^2 / (9 k K0 tau)
+                if row == 2 * n:
+                    total += float(np.sum(w * hh)) / (coef * modulus * tau[i])
+                else:
+                    tr = h[..., 0] + h[..., 1] + h[..., 3]
+                    total += float(np.sum(w * tr ** 2)) / (3.0 * coef * modulus * tau[i])
+    return total
