@@ -255,28 +255,43 @@ def test_semi_smooth_newton_converges_quadratically(materials):
 
 # ---- the work balance ---------------------------------------------------------------------------
 
+def work_balance_error(material, dt: float) -> float:
+    """The largest |work_balance| over a press and drag of an elastic block (standard
+    formulation), relative to the drive's final work, at increments ``dt`` [s]."""
+    ind = {"shape": "cylinder", "radius": "10 mm", "mu": 0.3,
+           "normal": {"control": "force", "time": ["0 s", "1 s", "2 s"], "force": ["0 N", "1 N", "1 N"]},
+           "tangential": {"control": "displacement", "time": ["0 s", "1 s", "2 s"],
+                          "displacement": ["0 m", "0 m", "0.4 mm"]}}
+    case = block(material, ind, 2.0, width="8 mm", height="4 mm", tolerance=1e-12, max_increment=f"{dt} s",
+                 initial=f"{dt} s").replace({"material.formulation": "standard"})
+    c = simulate(case).history.contact.scalars
+    assert c["stick_ratio"][-1] == 0.0 and c["friction_dissipation"][-1] > 0.2 * c["external_work"][-1]
+    return float(np.abs(c["work_balance"]).max() / c["external_work"][-1])
+
+
 def test_the_work_balance_closes_at_second_order_in_the_increment(materials):
     """An elastic block pressed by a cylinder and dragged from stick through partial slip into
     gross slip: the drive's work = the strain energy + the friction dissipation. The discrete
     solution gives the states at the increments' ends only, so the path integrals (the drive's
     work and the friction work, both by the trapezoidal rule) close the balance to the rule's
-    second order: the largest |work_balance| over the run, relative to the final work, falls
-    by about 4 per halving of the increment (measured 2.0e-3, 5.9e-4, 2.1e-4, 4.6e-5 at 0.1,
-    0.05, 0.025, 0.0125 s: orders 1.8, 1.5, 2.2)."""
-    errors = []
-    for dt in (0.1, 0.05, 0.025):
-        ind = {"shape": "cylinder", "radius": "10 mm", "mu": 0.3,
-               "normal": {"control": "force", "time": ["0 s", "1 s", "2 s"], "force": ["0 N", "1 N", "1 N"]},
-               "tangential": {"control": "displacement", "time": ["0 s", "1 s", "2 s"],
-                              "displacement": ["0 m", "0 m", "0.4 mm"]}}
-        out = simulate(block(materials["elastic"], ind, 2.0, width="8 mm", height="4 mm", tolerance=1e-12,
-                             max_increment=f"{dt} s", initial=f"{dt} s"))
-        c = out.history.contact.scalars
-        assert c["stick_ratio"][-1] == 0.0 and c["friction_dissipation"][-1] > 0.2 * c["external_work"][-1]
-        errors.append(float(np.abs(c["work_balance"]).max() / c["external_work"][-1]))
+    second order: the largest |work_balance| over the run, relative to the final work, falls by
+    about 4 per halving of the increment (measured 5.3e-4, 1.8e-4, 4.2e-5, 1.0e-5, 1.3e-6 at 0.05,
+    0.025, 0.0125, 0.00625, 0.003125 s). The standard formulation: the F-bar internal force is not the
+    gradient of the strain energy of F-bar (its stress is F-bar's, its virtual strain is F's), so
+    with F-bar the balance keeps a residue of ~8e-5 of the work that no increment removes."""
+    errors = [work_balance_error(materials["elastic"], dt) for dt in (0.025, 0.0125, 0.00625)]
     orders = [math.log2(a / b) for a, b in zip(errors, errors[1:])]
-    assert min(orders) >= 1.4, (errors, orders)
-    assert errors[-1] <= 5e-4, errors
+    assert min(orders) >= 1.7, (errors, orders)
+    assert errors[-1] <= 2e-5, errors
+
+
+@pytest.mark.validate
+def test_the_work_balance_closes_to_1e_6(materials):
+    """The same run at 0.0015 s increments (1334 of them): the balance to 1e-6 of the work
+    (measured 1.3e-6 at 0.0025 s and 1.0e-6 at 0.002 s, where the nodes that close or open within
+    an increment, whose force and gap the trapezoidal rule pairs across the change, leave a
+    first-order remainder)."""
+    assert work_balance_error(materials["elastic"], 0.0015) <= 1e-6
 
 
 # ---- ironing --------------------------------------------------------------------------------
