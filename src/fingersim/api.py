@@ -158,7 +158,7 @@ def _run_fe(case: FECase, progress) -> FEResult:
 
     def result(out, status: str, message: str | None = None) -> FEResult:
         summary = fe_run_summary(case, out, protocol, no_recovery=no_recovery, status=status, message=message,
-                                 warnings=warnings, case_hash=chash, version=__version__)
+                                 warnings=warnings, case_hash=chash, version=__version__, mesh=model.mesh)
         return FEResult(case, model.mesh, out.history, out.frames, summary, chash, __version__, list(warnings))
 
     try:
