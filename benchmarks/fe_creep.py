@@ -35,7 +35,7 @@ time over the median fingersim time (>1: fingersim is faster), ``fingersim_peer_
 ``dolfinx_wall_time`` [s] and the agreement of the two (``peer_rf2_max_rel_diff``); without
 dolfinx these are null.
 
-Targets (issue 3): the whole protocol in <= 4 s at ~13k DOF (FEniCSx takes ~20 s for a
+Targets: the whole protocol in <= 4 s at ~13k DOF (FEniCSx takes ~20 s for a
 comparable P2 problem), assembly <= 30 % of it.
 """
 from __future__ import annotations

@@ -176,7 +176,7 @@ def build_lumped_model(case: LumpedCase) -> LumpedModel:
         names, X0, springs, k = lattice_network(L.rows, L.columns, L.spacing, L.k_T, L.k_N, L.k_diag)
         mass = np.full(len(names), L.mass)
         if L.bone is None:
-            bone = L.columns + L.columns // 2  # the middle of row 2: s3 for the seed's 3 x 5
+            bone = L.columns + L.columns // 2  # the middle of row 2: s3 for the published 3 x 5
         else:
             bone = _resolve(L.bone, names, "model.lattice.bone")
         default_contacts = list(range(L.columns))
