@@ -90,18 +90,78 @@ def run_procedure(solver: Solver, frame_times, *, on_increment: Callable[[Increm
     duration)`` after each. Raises SimulationError (with the time of the failed increment) when
     Newton fails at the minimum increment."""
     model = solver.model
-    s = solver.procedure
     state = solver.new_state()
-    breaks = sorted(set(float(x) for x in model.amp_time if 0 < x <= model.duration)
-                    | {float(x) for x in model.prescribed_times() if 0 < x <= model.duration}
-                    | {float(x) for x in frame_times if 0 < x <= model.duration} | {model.duration})
     if on_increment is not None:
         on_increment(Increment(state, state.visc, np.zeros(model.mesh.n_dof), model.mode(0.0),
                                IncrementRecord(0.0, 0.0, 0, 0, 0, 0.0)))
+    # contact reactions [N] of the state before the last increment and of the state
+    lam = {"prev": None, "now": np.zeros(len(model.surface))}
+
+    def attempt(state, prev, prev_dt, t_new, dt):
+        u0, d0, active0 = predict(model, solver.contact.dist, state, prev, prev_dt, t_new, dt, lam["now"],
+                                  lam["prev"])
+        return solver.increment(state, t_new, dt, u0, d0, active0)
+
+    def accepted(new, f):
+        lam["prev"], lam["now"] = lam["now"], np.where(new.active, -f[2 * model.surface + 1], 0.0)
+
+    times = np.concatenate([model.amp_time, model.prescribed_times(), np.asarray(frame_times, dtype=float)])
+    return _march(solver, state, times, attempt, accepted=accepted, on_increment=on_increment, progress=progress)
+
+
+def run_frictional_procedure(solver, frame_times, *, on_increment: Callable[[Increment], None] | None = None,
+                             progress: ProgressFn | None = None):
+    """The step of ``solver.model`` against its indenter
+    (:class:`~fingersim.engine.fe.frictional.FrictionalSolver`): the increments of
+    ``solver.procedure`` as in :func:`run_procedure`, landing on the tables' breakpoints and
+    ``frame_times`` [s], each one semi-smooth Newton solve from the rate predictor (within a
+    segment of the tables and a control mode; else from the converged state). Returns the final
+    state; raises SimulationError (the time, the diagnosis, the last converged state kept) when
+    Newton fails at the minimum increment."""
+    model = solver.model
+    state = solver.new_state()
+    if on_increment is not None:
+        on_increment(Increment(state, state.visc, np.zeros(model.mesh.n_dof), solver.modes(0.0)[1],
+                               IncrementRecord(0.0, 0.0, 0, 0, 0, 0.0)))
+    tables = np.union1d(solver.drive.breakpoints(), model.prescribed_times())
+
+    def segment(t: float) -> int:
+        return int(np.searchsorted(tables, t * (1 - 1e-12) - 1e-15, side="left"))
+
+    def attempt(state, prev, prev_dt, t_new, dt):
+        guess = None
+        # the rate predictor, within one segment of the tables and one control mode: only where
+        # Newton starts changes, not its exit test
+        if prev is not None and segment(t_new) == segment(state.t) == segment(prev.t + 0.5 * prev_dt) \
+                and solver.modes(t_new) == state.modes == prev.modes:
+            rate = dt / prev_dt
+            guess = tuple(a + rate * (a - b) for a, b in ((state.u, prev.u), (state.U, prev.U),
+                                                           (state.lam_N, prev.lam_N), (state.lam_T, prev.lam_T)))
+        new, f, its = solver.increment(state, t_new, dt, guess)
+        return new, f, its, 1, new.modes[1]
+
+    times = np.concatenate([tables, np.asarray(frame_times, dtype=float)])
+    return _march(solver, state, times, attempt, hint=solver.hint, on_increment=on_increment, progress=progress)
+
+
+def _march(solver, state, times, attempt, *, accepted=None, hint=None, on_increment=None, progress=None):
+    """The increment loop of both procedures, from ``state`` to the end of the step.
+
+    ``times`` [s]: the breakpoints the increments land on (with the step's end); ``attempt(state,
+    prev, prev_dt, t_new, dt)`` converges one increment (new state, f_int, Newton iterations,
+    contact passes, control mode) or raises NewtonFailure; ``accepted(new, f)`` sees every
+    accepted one; ``hint(t)`` adds the case's reason to a failure's message. Increments: CETOL
+    on the viscous strain (:func:`increment_error`: a refused increment is redone with
+    ``dt * max(0.25, 0.8 sqrt(cetol / e))``, and the next grows by that margin, at most x1.5),
+    a Newton failure cuts the increment back by 4 down to ``min_increment``, below which the step
+    stops."""
+    model = solver.model
+    s = solver.procedure
+    T = model.duration
+    breaks = sorted({float(x) for x in times if 0 < x <= T} | {T})
     dt = s.initial_increment
     prev, prev_dt = None, 0.0  # the state before the last increment, and that increment
-    lam_prev, lam_n = None, np.zeros(len(model.surface))  # contact reactions [N] of prev and state
-    while state.t < model.duration * (1 - 1e-12):
+    while state.t < T * (1 - 1e-12):
         nxt = next(b for b in breaks if b > state.t * (1 + 1e-12) + 1e-15)
         cutbacks = 0
         while True:
@@ -109,10 +169,8 @@ def run_procedure(solver: Solver, frame_times, *, on_increment: Callable[[Increm
             if nxt - state.t - dt_try < 1e-9 * dt_try or nxt - (state.t + dt_try) < 0.25 * s.min_increment:
                 dt_try = nxt - state.t  # land on the breakpoint
             t_new = state.t + dt_try
-            u0, d0, active0 = predict(model, solver.contact.dist, state, prev, prev_dt, t_new, dt_try,
-                                      lam_n, lam_prev)
             try:
-                new, f, its, passes, mode = solver.increment(state, t_new, dt_try, u0, d0, active0)
+                new, f, its, passes, mode = attempt(state, prev, prev_dt, t_new, dt_try)
                 err = increment_error(solver.asm, state.visc, new.visc, dt_try)
                 if err > s.cetol and dt_try > s.min_increment * 1.0001:
                     dt = max(s.min_increment, dt_try * max(0.25, 0.8 * math.sqrt(s.cetol / err)))
@@ -123,7 +181,8 @@ def run_procedure(solver: Solver, frame_times, *, on_increment: Callable[[Increm
                 cutbacks += 1
                 if dt_try <= s.min_increment * 1.0001:
                     msg = (f"Newton failed at t = {t_new:.6g} s with the minimum increment "
-                           f"{dt_try:.3g} s: {why}; the last converged state (t = {state.t:.6g} s) is kept")
+                           f"{dt_try:.3g} s: {why}{hint(t_new) if hint is not None else ''}; the last converged "
+                           f"state (t = {state.t:.6g} s) is kept")
                     log.info(msg)  # the SimulationError carries it: the caller reports it, once
                     raise SimulationError(msg, time=t_new) from None
                 dt = max(s.min_increment, 0.25 * dt_try)
@@ -132,86 +191,13 @@ def run_procedure(solver: Solver, frame_times, *, on_increment: Callable[[Increm
         solver.log.increments.append(rec)
         prev, prev_dt = state, dt_try
         state = new
-        lam_prev, lam_n = lam_n, np.where(new.active, -f[2 * model.surface + 1], 0.0)
+        if accepted is not None:
+            accepted(new, f)
         if on_increment is not None:
             on_increment(Increment(state, prev.visc, f, mode, rec))
         if progress is not None:
-            progress(state.t, model.duration)
-        # next increment: grow by the CETOL margin (at most x1.5), within the bounds
-        grow = 1.5 if err <= 0 else min(1.5, 0.8 * math.sqrt(s.cetol / err))
-        if cutbacks == 0:
-            dt = dt_try * max(1.0, grow) if dt_try >= dt * 0.999 else dt
-        dt = float(np.clip(dt, s.min_increment, s.max_increment))
-    return state
-
-
-def run_frictional_procedure(solver, frame_times, *, on_increment: Callable[[Increment], None] | None = None,
-                             progress: ProgressFn | None = None):
-    """The step of ``solver.model`` against its indenter
-    (:class:`~fingersim.engine.fe.frictional.FrictionalSolver`): the increments of
-    ``solver.procedure`` (CETOL, cutbacks by 4 on a Newton failure, landing on the tables'
-    breakpoints and ``frame_times`` [s]) as in :func:`run_procedure`, each one semi-smooth
-    Newton solve from the converged state. Returns the final state; raises SimulationError (the
-    time, the diagnosis, the last converged state kept) when Newton fails at the minimum increment."""
-    model = solver.model
-    s = solver.procedure
-    state = solver.new_state()
-    T = model.duration
-    breaks = sorted({float(x) for x in solver.drive.breakpoints() if 0 < x <= T}
-                    | {float(x) for x in model.prescribed_times() if 0 < x <= T}
-                    | {float(x) for x in frame_times if 0 < x <= T} | {T})
-    if on_increment is not None:
-        on_increment(Increment(state, state.visc, np.zeros(model.mesh.n_dof), solver.modes(0.0)[1],
-                               IncrementRecord(0.0, 0.0, 0, 0, 0, 0.0)))
-    dt = s.initial_increment
-    prev, prev_dt = None, 0.0
-    tables = np.union1d(solver.drive.breakpoints(), model.prescribed_times())
-
-    def segment(t: float) -> int:
-        return int(np.searchsorted(tables, t * (1 - 1e-12) - 1e-15, side="left"))
-
-    while state.t < T * (1 - 1e-12):
-        nxt = next(b for b in breaks if b > state.t * (1 + 1e-12) + 1e-15)
-        cutbacks = 0
-        while True:
-            dt_try = min(dt, nxt - state.t)
-            if nxt - state.t - dt_try < 1e-9 * dt_try or nxt - (state.t + dt_try) < 0.25 * s.min_increment:
-                dt_try = nxt - state.t
-            t_new = state.t + dt_try
-            guess = None
-            # the rate predictor, within one segment of the tables and one control mode: only
-            # where Newton starts changes, not its exit test
-            if prev is not None and segment(t_new) == segment(state.t) == segment(prev.t + 0.5 * prev_dt) \
-                    and solver.modes(t_new) == state.modes == prev.modes:
-                rate = dt_try / prev_dt
-                guess = tuple(a + rate * (a - b) for a, b in ((state.u, prev.u), (state.U, prev.U),
-                                                               (state.lam_N, prev.lam_N), (state.lam_T, prev.lam_T)))
-            try:
-                new, f, its = solver.increment(state, t_new, dt_try, guess)
-                err = increment_error(solver.asm, state.visc, new.visc, dt_try)
-                if err > s.cetol and dt_try > s.min_increment * 1.0001:
-                    dt = max(s.min_increment, dt_try * max(0.25, 0.8 * math.sqrt(s.cetol / err)))
-                    cutbacks += 1
-                    continue
-                break
-            except NewtonFailure as why:
-                cutbacks += 1
-                if dt_try <= s.min_increment * 1.0001:
-                    msg = (f"Newton failed at t = {t_new:.6g} s with the minimum increment "
-                           f"{dt_try:.3g} s: {why}{solver.hint(t_new)}; the last converged state "
-                           f"(t = {state.t:.6g} s) is kept")
-                    log.info(msg)
-                    raise SimulationError(msg, time=t_new) from None
-                dt = max(s.min_increment, 0.25 * dt_try)
-                log.info("cutback at t = %.6g s: %s; dt -> %.3g s", t_new, why, dt)
-        rec = IncrementRecord(t_new, dt_try, its, cutbacks, 1, err)
-        solver.log.increments.append(rec)
-        prev, prev_dt = state, dt_try
-        state = new
-        if on_increment is not None:
-            on_increment(Increment(state, prev.visc, f, state.modes[1], rec))
-        if progress is not None:
             progress(state.t, T)
+        # next increment: grow by the CETOL margin (at most x1.5), within the bounds
         grow = 1.5 if err <= 0 else min(1.5, 0.8 * math.sqrt(s.cetol / err))
         if cutbacks == 0:
             dt = dt_try * max(1.0, grow) if dt_try >= dt * 0.999 else dt
