@@ -58,6 +58,20 @@ LAYER_TOLERANCE = 1e-9  # [-] relative: layers whose thicknesses sum to the skin
 _SET_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_.-]{0,63}")
 
 
+
+def check_amplitude(time: Sequence[float], values: Sequence[float], values_name: str) -> None:
+    """A piecewise-linear table: at least two times from 0 s, increasing strictly, one value per
+    time; raises the field error of the first bad entry (``time``, ``time[i]`` or ``values_name``)."""
+    if len(time) < 2:
+        raise field_error(("time",), time, "the amplitude needs at least two points")
+    if time[0] != 0.0:
+        raise field_error(("time", 0), time[0], "the amplitude must start at time 0 s")
+    for i, (a, b) in enumerate(zip(time, time[1:])):
+        if not b > a:
+            raise field_error(("time", i + 1), b, "amplitude times must increase strictly")
+    if len(values) != len(time):
+        raise field_error((values_name,), values, f"{len(values)} values for {len(time)} times")
+
 class Layer(Section):
     """One layer of the skin (or of the block), in a list from the outer surface inwards (one
     ``[[geometry.layers]]`` table): its thickness, its material and the name of its element set."""
@@ -205,16 +219,7 @@ class Boundary(Section):
             if getattr(self, name) is None:
                 raise field_error((name,), None, "kind = \"displacement\" needs component (x or y), time and "
                                   "displacement tables")
-        if len(self.time) < 2:
-            raise field_error(("time",), self.time, "the amplitude needs at least two points")
-        if self.time[0] != 0.0:
-            raise field_error(("time", 0), self.time[0], "the amplitude must start at time 0 s")
-        for i, (a, b) in enumerate(zip(self.time, self.time[1:])):
-            if not b > a:
-                raise field_error(("time", i + 1), b, "amplitude times must increase strictly")
-        if len(self.displacement) != len(self.time):
-            raise field_error(("displacement",), self.displacement, f"{len(self.displacement)} values for "
-                              f"{len(self.time)} times")
+        check_amplitude(self.time, self.displacement, "displacement")
         return self
 
 
@@ -317,13 +322,6 @@ class IndenterAxis(Section):
 
     @model_validator(mode="after")
     def _table(self):
-        if len(self.time) < 2:
-            raise field_error(("time",), self.time, "the amplitude needs at least two points")
-        if self.time[0] != 0.0:
-            raise field_error(("time", 0), self.time[0], "the amplitude must start at time 0 s")
-        for i, (a, b) in enumerate(zip(self.time, self.time[1:])):
-            if not b > a:
-                raise field_error(("time", i + 1), b, "amplitude times must increase strictly")
         other = "displacement" if self.control == "force" else "force"
         if getattr(self, other) is not None:
             raise field_error((other,), getattr(self, other), f"control = {self.control!r} takes a {self.control} "
@@ -331,8 +329,7 @@ class IndenterAxis(Section):
         values = getattr(self, self.control)
         if values is None:
             raise field_error((self.control,), None, f"control = {self.control!r} needs a {self.control} table")
-        if len(values) != len(self.time):
-            raise field_error((self.control,), values, f"{len(values)} values for {len(self.time)} times")
+        check_amplitude(self.time, values, self.control)
         return self
 
     @property
