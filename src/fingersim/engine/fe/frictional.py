@@ -402,7 +402,7 @@ class FrictionalSolver:
             # backtracking on the residual's max-norm: full steps while they reduce it (the
             # quadratic phase), else the best of 1/2 and 1/4 (the states wander far off when an
             # increment starts with every node slipping); an element inverted: halve
-            best = None
+            best = last = None
             alpha = 1.0
             while True:
                 u_try = u.copy()
@@ -417,6 +417,7 @@ class FrictionalSolver:
                         raise
                 if got is not None and frozen.any():  # held states: they are the merit's
                     got = (*got[:4], held_norm(got[0], got[1], got[2], trial[2], trial[3], trial[1]))
+                last = trial if got is not None else last
                 if got is not None and (best is None or got[4] < best[1][4]):
                     best = (trial, got)
                 if not s.line_search or (got is not None and got[4] < merit) or alpha <= 0.25 and best is not None:
@@ -424,6 +425,10 @@ class FrictionalSolver:
                 alpha *= 0.5
                 if alpha < 1e-3:
                     raise NewtonFailure("line search failed: every step inverted an element")
+            if best[0] is not last:
+                # the assembly's force, tangent and Prony history are buffers the later trials
+                # overwrote: evaluate the chosen point again
+                best = (best[0], point(*best[0]))
             (u, d, lam_N, lam_T), (res, kin, natural, r, norm) = best
             if frozen.any():
                 norm = float(np.abs(r).max())  # the natural norm, for the trace and the exit test
