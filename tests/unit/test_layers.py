@@ -1,7 +1,7 @@
 """The import graph, read from the sources: every arrow points down the pipeline, no module imports
 itself through others, and an import inside a function says why (a measured start-up cost).
 
-    case -> model -> engine -> results -> post -> API -> studies/CLI
+    case -> model -> engine -> results -> post (sensing beside it) -> API -> studies/CLI
 
 A module may import modules of lower layers and of its own package; never a higher layer, never
 a peer package of its own layer (fit and sweep stand side by side)."""
@@ -24,7 +24,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("fingersim.model",),
     ("fingersim.engine",),
     ("fingersim.results",),
-    ("fingersim.post",),
+    ("fingersim.post", "fingersim.sensing"),
     ("fingersim.api",),
     ("fingersim.fit", "fingersim.sweep"),
     ("fingersim.studies",),

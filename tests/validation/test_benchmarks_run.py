@@ -17,6 +17,7 @@ QUICK = {
     "indenters_closest.py": ["--repeat", "1", "--number", "5"],
     "sweep_scaling.py": ["--quick"],
     "fit_material.py": ["--repeat", "1"],
+    "sensing_compensate.py": ["--samples", "100000", "--repeat", "2"],
 }
 
 pytestmark = pytest.mark.validate

@@ -28,6 +28,7 @@ from fingersim.case.toml import dumps, read_toml
 from fingersim.cli.common import err_console, fail_input as _fail_input, out_console, progress_bar as _progress
 from fingersim.cli.common import say, say_error
 from fingersim.cli.fit import fit_app
+from fingersim.cli.sensing import compensate
 from fingersim.errors import CaseError, SimulationError
 from fingersim.results.io import check_output_dir
 from fingersim.units import parse_quantity
@@ -623,6 +624,7 @@ def demo(out: Path = typer.Option(Path("results"), "--out", "-o")) -> None:
 
 
 app.add_typer(fit_app, name="fit")
+app.command("compensate")(compensate)
 
 
 def main() -> None:  # pragma: no cover
