@@ -293,6 +293,84 @@ class Output(Section):
         return None if v is None else sorted(v)
 
 
+SENSOR_ARRAY_KINDS = ("line", "grid", "film")
+SENSOR_ARRAY_QUANTITY_NAMES = ("U1", "U2", "LE11", "LE22", "LE12", "S11", "S22", "S12", "S33", "pressure",
+                               "mises", "tresca", "sed")
+_ARRAY_NAME = re.compile(r"[A-Za-z0-9_]+")
+
+
+class SensorArray(Section):
+    """A named array of subsurface sensor points (one ``[[sensor_arrays]]`` table), evaluated at
+    every increment (docs/fe.md, "Sensor arrays").
+
+    ``line``: ``n`` points evenly spaced over ``x`` = [x_start, x_end], at ``depth`` below the
+    outer surface (measured vertically from the surface point above each x, reference
+    configuration) or at an absolute ``y``; ``grid``: ``n`` x positions over ``x`` times ``m``
+    depths evenly over ``depth`` = [d_min, d_max]; ``film``: ``n`` points on the bone surface
+    (node set ``bone``) over ``x``."""
+
+    name: Text = Field(..., description="letters, digits and _ (names the history.h5 group)")
+    kind: Literal[SENSOR_ARRAY_KINDS] = Field(..., description="line | grid | film")
+    x: tuple[Length, Length] = Field(..., description="[x_start, x_end] [m], x_end >= x_start")
+    n: Integer = Field(..., ge=1, le=100000, description="points along x")
+    m: Integer | None = Field(None, ge=1, le=10000, description="grid: depths")
+    depth: Union[Quantity("length", ge=0), tuple[Quantity("length", ge=0), Quantity("length", ge=0)], None] = Field(
+        None, description="line: depth below the outer surface [m]; grid: [d_min, d_max] [m]")
+    y: Length | None = Field(None, description="line: an absolute y [m] instead of a depth")
+    quantities: list[Text] = Field(default_factory=lambda: ["S22"], min_length=1,
+                                   description=f"from {', '.join(SENSOR_ARRAY_QUANTITY_NAMES)}")
+    footprint: Quantity("length", gt=0) | None = Field(
+        None, description="the value averaged over this width along x [m]")
+    time_constant: Quantity("time", ge=0) = Field(0.0, description="first-order transducer lag [s]; 0: none")
+
+    @field_validator("name")
+    @classmethod
+    def _name(cls, v):
+        if not _ARRAY_NAME.fullmatch(v):
+            raise ValueError("letters, digits and '_' only (it names a group of history.h5)")
+        return v
+
+    @model_validator(mode="after")
+    def _layout(self):
+        for i, q in enumerate(self.quantities):
+            if q not in SENSOR_ARRAY_QUANTITY_NAMES:
+                raise field_error(("quantities", i), q, f"one of {', '.join(SENSOR_ARRAY_QUANTITY_NAMES)}")
+        if len(set(self.quantities)) != len(self.quantities):
+            raise field_error(("quantities",), self.quantities, "each quantity once")
+        if self.x[1] < self.x[0]:
+            raise field_error(("x",), list(self.x), "[x_start, x_end] with x_end >= x_start")
+        span = self.x[1] - self.x[0]
+        if self.n > 1 and not span > 0:
+            raise field_error(("x",), list(self.x), f"x_end > x_start for n = {self.n} points")
+        if self.footprint is not None and span > 0 and self.footprint > span * (1 + 1e-12):
+            raise field_error(("footprint",), self.footprint, f"at most the array's x span ({span:g} m)")
+        pair = isinstance(self.depth, tuple)
+        if self.kind == "line":
+            if self.m is not None:
+                raise field_error(("m",), self.m, "for kind = \"grid\" only")
+            if (self.depth is None) == (self.y is None):
+                raise field_error(("depth",), self.depth, "a line needs exactly one of depth (below the surface) "
+                                  "or y (absolute)")
+            if pair:
+                raise field_error(("depth",), list(self.depth), "one depth for a line (a pair is for a grid)")
+        elif self.kind == "grid":
+            if self.m is None:
+                raise field_error(("m",), None, "a grid needs m, its number of depths")
+            if not pair:
+                raise field_error(("depth",), self.depth, "a grid needs depth = [d_min, d_max]")
+            if self.y is not None:
+                raise field_error(("y",), self.y, "a grid is placed by depth only")
+            if self.depth[1] < self.depth[0] or (self.m > 1 and not self.depth[1] > self.depth[0]):
+                raise field_error(("depth",), list(self.depth), "[d_min, d_max] with d_max > d_min (d_max >= "
+                                  "d_min for m = 1)")
+        else:
+            for name in ("m", "depth", "y"):
+                if getattr(self, name) is not None:
+                    raise field_error((name,), getattr(self, name), "a film lies on the bone surface: give x and "
+                                      "n only")
+        return self
+
+
 class Recovery(Section):
     t_release: Time | None = Field(None, description="when the load is back to zero [s]; default: read off "
                                    "the load table (the first zero after the peak)")
@@ -517,6 +595,8 @@ class FECase(Section):
     recovery: Recovery = Field(default_factory=Recovery)
     indenter: Indenter | None = Field(
         None, description="a rigid shaped object with Coulomb friction, instead of the plate")
+    sensor_arrays: list[SensorArray] = Field(default_factory=list, description="subsurface sensor arrays "
+                                             "(lines, grids, pressure films), a tactile image per increment")
 
     @property
     def normal_load(self) -> Plate | IndenterAxis:
@@ -549,6 +629,14 @@ class FECase(Section):
         if tr is not None and tr + FRAME_AFTER_RELEASE <= T:
             times.add(tr + FRAME_AFTER_RELEASE)
         return sorted(times)
+
+    @model_validator(mode="after")
+    def _array_names(self):
+        names = [a.name for a in self.sensor_arrays]
+        for i, name in enumerate(names):
+            if name in names[:i]:
+                raise field_error(("sensor_arrays", i, "name"), name, "a name of its own (another array has it)")
+        return self
 
     @model_validator(mode="after")
     def _times_within_the_step(self):

@@ -105,6 +105,7 @@ from fingersim.engine.fe.output import (
     I33,
     LE_COMPONENTS,
     S_COMPONENTS,
+    SENSOR_ARRAY_QUANTITIES,
     SENSOR_QUANTITIES,
     ContactHistory,
     FEFrame,
@@ -367,6 +368,19 @@ class FEResult:
                         sg.attrs["y [m]"] = float(mesh.nodes[node, 1])
                     for k, unit in SENSOR_QUANTITIES.items():
                         ds(sg, k, q[k], unit)
+                if h.sensor_arrays:
+                    ag = f.create_group("sensor_arrays")
+                    ag.attrs["names"] = np.array(list(h.sensor_arrays), dtype="S")
+                    ag.attrs["layout"] = ("one group per array: x, y (p,) the points' reference positions, "
+                                          "per quantity a (time, point) dataset; LE12 tensor shear (ln V)_12")
+                    for aname, q in h.sensor_arrays.items():
+                        g3 = ag.create_group(aname)
+                        ds(g3, "x", q["x"], "m")
+                        ds(g3, "y", q["y"], "m")
+                        g3.attrs["quantities"] = np.array([k for k in q if k not in ("x", "y")], dtype="S")
+                        for k, arr in q.items():
+                            if k not in ("x", "y"):
+                                ds(g3, k, arr, SENSOR_ARRAY_QUANTITIES[k])
                 if h.boundary:
                     bg = f.create_group("boundary")
                     bg.attrs["layout"] = "one group per displacement table <set>_<component>: U its value, RF the reaction"
@@ -436,8 +450,23 @@ def read_history(path: str | Path) -> tuple[FEHistory, dict]:
             contact_half_width=f["contact_half_width"][()], sensors=sensors,
             newton_iterations=f["newton_iterations"][()], cutbacks=f["cutbacks"][()], contact=contact,
             boundary={k: {q: f["boundary"][k][q][()] for q in ("U", "RF")} for k in f.get("boundary", {})},
+            sensor_arrays=_read_arrays(f),
         )
     return hist, attrs
+
+
+def _read_arrays(f) -> dict[str, dict[str, np.ndarray]]:
+    """The group sensor_arrays of an open history.h5 (none: {}), in the file's array order."""
+    if "sensor_arrays" not in f:
+        return {}
+    ag = f["sensor_arrays"]
+
+    def text(v):
+        return v.decode() if isinstance(v, bytes) else str(v)
+
+    names = [text(v) for v in ag.attrs.get("names", [])]
+    names += [k for k in ag if k not in names]
+    return {k: {q: ag[k][q][()] for q in ("x", "y", *(text(v) for v in ag[k].attrs["quantities"]))} for k in names}
 
 
 def read_pvd(path: str | Path) -> list[tuple[float, Path]]:

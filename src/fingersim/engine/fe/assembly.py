@@ -626,6 +626,39 @@ def strain_energy_kernel(elems, conn, dNdX, wdet, dNdX0, proj, u, thickness, for
     return total
 
 
+@njit(cache=True)
+def energy_density_kernel(elems, conn, dNdX, wdet, dNdX0, proj, u, form, j0mode, props, status, jmin, out):
+    """Writes the Ogden energy density U(Fbar_q) [J/m^3 of reference volume] into ``out[e, q]``
+    for every element of ``elems``; returns the number of elements with a bad point (left as they are)."""
+    nen = conn.shape[1]
+    nq = wdet.shape[1]
+    ue = np.empty((nen, 2))
+    Fq = np.empty((nq, 2, 2))
+    Jq = np.empty(nq)
+    h = np.zeros((nq, nen, 2))
+    J0q = np.empty(nq)
+    F3 = np.zeros((3, 3))
+    F3[2, 2] = 1.0
+    n_bad = 0
+    for idx in range(elems.shape[0]):
+        e = elems[idx]
+        code, jm = _kinematics(e, conn, dNdX, wdet, dNdX0, proj, u, form, j0mode, ue, Fq, Jq, J0q, h, status)
+        jmin[e] = jm
+        if code != OK:
+            n_bad += 1
+            continue
+        for q in range(nq):
+            beta, beta33, pf, sc, mk, sk, c33 = _fbar_factors(form, J0q[q] / Jq[q])
+            F3[0, 0] = beta * Fq[q, 0, 0]
+            F3[0, 1] = beta * Fq[q, 0, 1]
+            F3[1, 0] = beta * Fq[q, 1, 0]
+            F3[1, 1] = beta * Fq[q, 1, 1]
+            F3[2, 2] = beta33
+            ui, uv = ogden_energy(F3, props)
+            out[e, q] = ui + uv
+    return n_bad
+
+
 # ----------------------------------------------------------------------------------------------
 # Python side
 # ----------------------------------------------------------------------------------------------
@@ -855,6 +888,19 @@ class Assembler:
                                           self._u(u), self.thickness, self.form, self.j0mode, self.props,
                                           self.status, self.jmin))
 
+    def energy_density(self, u, out=None) -> np.ndarray:
+        """(ne, nq) [J/m^3] the Ogden strain energy density per unit reference volume at the
+        integration points of this set (elastic laws only; other rows NaN, or left in ``out``)."""
+        if self.viscous:
+            raise ValueError("energy_density is defined here for an elastic (Ogden) material only")
+        ne, nq = self.n_points
+        out = np.full((ne, nq), np.nan) if out is None else out
+        n_bad = energy_density_kernel(self.elements, self.conn, self.dNdX, self.wdet, self.dNdX0, self.proj,
+                                      self._u(u), self.form, self.j0mode, self.props, self.status, self.jmin, out)
+        if n_bad:
+            raise ValueError(f"{n_bad} element(s) with J <= 0; worst: element {self._worst()}")
+        return out
+
     def matrix(self, data=None):
         """The tangent as a CSR matrix (n_dof, n_dof) [N/m] on ``data`` (default: the last one)."""
         return self.pattern.matrix(self._data if data is None else data)
@@ -953,6 +999,14 @@ class CompositeAssembler:
     def strain_energy(self, u) -> float:
         """Elastic strain energy [J] of every part (elastic laws only)."""
         return float(sum(p.strain_energy(u) for p in self.parts))
+
+    def energy_density(self, u) -> np.ndarray:
+        """(ne, nq) [J/m^3] of every part merged (elastic laws only); as :meth:`Assembler.energy_density`."""
+        ne, nq = self.n_points
+        out = np.full((ne, nq), np.nan)
+        for part in self.parts:
+            part.energy_density(u, out=out)
+        return out
 
     def matrix(self, data=None):
         """The tangent as a CSR matrix (n_dof, n_dof) [N/m] on ``data`` (default: the last one)."""

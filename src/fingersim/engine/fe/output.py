@@ -38,6 +38,9 @@ LE_COMPONENTS = ("LE11", "LE22", "LE12", "LE33")  # columns of FEFrame.LE; LE12 
 S_COMPONENTS = ("S11", "S22", "S12", "S33")  # columns of FEFrame.S
 I11, I22, I12, I33 = 0, 1, 2, 3
 SENSOR_QUANTITIES = {"U2": "m", "LE22": "-", "S22": "Pa"}  # per sensor, in FEHistory.sensors
+SENSOR_ARRAY_QUANTITIES = {  # per sensor array point, in FEHistory.sensor_arrays (LE12: tensor shear)
+    "U1": "m", "U2": "m", "LE11": "-", "LE22": "-", "LE12": "-", "S11": "Pa", "S22": "Pa", "S12": "Pa",
+    "S33": "Pa", "pressure": "Pa", "mises": "Pa", "tresca": "Pa", "sed": "J/m^3"}
 CONTROL_CODES = dict(CONTROL_MODES)  # FEHistory.plate_control: 0 force, 1 displacement, 2 released
 
 
@@ -129,6 +132,9 @@ class FEHistory:
     # per [[boundary]] displacement table "<set>_<component>": "U" (n,) [m] its value, "RF" (n,) [N]
     # the reaction holding it (the sum of the internal force over its DOFs)
     boundary: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    # per sensor array: "x", "y" (p,) [m] the reference positions of its points, and per quantity
+    # of SENSOR_ARRAY_QUANTITIES an (n, p) series (a tactile image per row)
+    sensor_arrays: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
 
     def __post_init__(self):
         t = np.asarray(self.t, dtype=float)
@@ -179,6 +185,25 @@ class FEHistory:
             self.boundary[name] = {k: _float_array(f"history boundary {name} {k}", q[k], (n,)) for k in ("U", "RF")}
             for k in ("U", "RF"):
                 check_finite(f"history boundary {name} {k}", self.boundary[name][k], None, what="row")
+        arrays = {}
+        for name, q in self.sensor_arrays.items():
+            if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_]+", name):
+                raise ValueError(f"sensor array name {name!r}: letters, digits and '_' only")
+            if "x" not in q or "y" not in q:
+                raise ValueError(f"sensor array {name!r}: needs x and y")
+            x = np.asarray(q["x"], dtype=float).ravel()
+            p = len(x)
+            arrays[name] = {"x": x, "y": _float_array(f"sensor array {name} y", np.ravel(q["y"]), (p,))}
+            for k, v in q.items():
+                if k in ("x", "y"):
+                    continue
+                if k not in SENSOR_ARRAY_QUANTITIES:
+                    raise ValueError(f"sensor array {name!r}: quantity {k!r}, expected one of "
+                                     f"{list(SENSOR_ARRAY_QUANTITIES)}")
+                arrays[name][k] = _float_array(f"sensor array {name} {k}", v, (n, p))
+            for k, arr in arrays[name].items():
+                check_finite(f"history sensor array {name} {k}", arr, None, what="row")
+        self.sensor_arrays = arrays
         if self.contact is not None and self.contact.n != n:
             raise ValueError(f"history contact: {self.contact.n} rows, the history has {n}")
 
@@ -193,6 +218,9 @@ class FEHistory:
         for sname, q in self.sensors.items():
             for k, arr in q.items():
                 check_finite(f"history sensor {sname} {k}", arr, None, what="row")
+        for aname, q in self.sensor_arrays.items():
+            for k, arr in q.items():
+                check_finite(f"history sensor array {aname} {k}", arr, None, what="row")
         if self.contact is not None:
             self.contact.check()
 

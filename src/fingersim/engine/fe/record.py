@@ -31,6 +31,7 @@ from fingersim.engine.fe.mortar import SegmentContact
 from fingersim.engine.fe.output import CONTACT_FIELDS, CONTACT_SCALARS, ELASTIC_SCALARS, VISCOUS_SCALARS, \
     ContactHistory, FEFrame, FEHistory, \
     FEOutput, tensor_shear
+from fingersim.engine.fe.probes import ArrayProbe, first_order_lag
 from fingersim.engine.fe.state import Increment, RunLog
 from fingersim.errors import SimulationError
 from fingersim.model.fe.geometry import tributary_lengths
@@ -58,6 +59,11 @@ class Recorder:
                                         reference=reference)
         nodes = np.array([model.sensors[n] for n in self.names], dtype=np.int64)
         elems = np.flatnonzero(np.isin(mesh.elements, nodes).any(axis=1))
+        self._arrays = [ArrayProbe(a, mesh) for a in model.sensor_arrays]
+        if self._arrays:  # the host elements of the arrays too: one sub-assembler for every sensor
+            elems = np.union1d(elems, np.concatenate([a.elements for a in self._arrays]))
+        self._arr_rows = {a.name: {q: [] for q in a.quantities} for a in self._arrays}
+        self._sed = any(a.needs_sed for a in self._arrays)
         self._sub = CompositeAssembler(mesh, regions, thickness=model.thickness, formulation=model.formulation,
                                        elements=elems, reference=self._full.reference)
         self._scratch = self._full.new_state()  # written by the stress output, never read
@@ -103,6 +109,14 @@ class Recorder:
         le, sg = self._points(self._full if frame else self._sub, inc)
         sens = {n: {"U2": float(st.u[2 * m.sensors[n] + 1]), "LE22": self._at_node(le, n),
                     "S22": self._at_node(sg, n)} for n in self.names}
+        sed = self._sub.energy_density(st.u) if self._sed else None
+        arrays = {a.name: a.evaluate(st.u, le, sg, sed) for a in self._arrays}
+        for aname, q in arrays.items():
+            for k, v in q.items():
+                if not np.all(np.isfinite(v)):
+                    raise SimulationError(f"history sensor array {aname} {k} at t = {st.t:.6g} s: non-finite; "
+                                          f"refusing to record NaN/inf output (the increment is not recorded)",
+                                          time=st.t)
         if self.contact is not None:
             crow = self._contact_row(st, inc.record.dt)
             row = {"t": st.t, "U2": st.d, "RF2": crow["normal_force"], "mode": int(inc.mode),
@@ -160,6 +174,9 @@ class Recorder:
         for n, q in sens.items():
             for k, v in q.items():
                 self._sens[n][k].append(v)
+        for aname, q in arrays.items():
+            for k, v in q.items():
+                self._arr_rows[aname][k].append(v)
 
     def _contact_row(self, st: SlideState, dt: float) -> dict:
         """The contact's scalars and per-node fields (in surface order) at a converged state."""
@@ -218,7 +235,22 @@ class Recorder:
             sensors={n: {k: np.array(v) for k, v in q.items()} for n, q in self._sens.items()},
             newton_iterations=np.array(r["it"], dtype=np.int64), cutbacks=np.array(r["cb"], dtype=np.int64),
             contact=self.contact_history(),
-            boundary={k: {q: np.array(v, dtype=float) for q, v in d.items()} for k, d in self._bc_rows.items()})
+            boundary={k: {q: np.array(v, dtype=float) for q, v in d.items()} for k, d in self._bc_rows.items()},
+            sensor_arrays=self.array_history())
+
+    def array_history(self) -> dict[str, dict[str, np.ndarray]]:
+        """The sensor arrays' series so far: positions and (n, p) per quantity, each array's
+        transducer lag applied (:func:`~fingersim.engine.fe.probes.first_order_lag`)."""
+        t = np.array(self._rows["t"])
+        out = {}
+        for a in self._arrays:
+            p = a.points.n_points
+            d = {"x": a.points.x.copy(), "y": a.points.y.copy()}
+            for k, rows in self._arr_rows[a.name].items():
+                raw = np.array(rows, dtype=float).reshape(len(rows), p)
+                d[k] = first_order_lag(t, raw, a.points.time_constant)
+            out[a.name] = d
+        return out
 
     def output(self, log: RunLog, *, linear_solver: str, factorizations: int, wall_time: float,
                status: str = "ok", message: str | None = None) -> FEOutput:

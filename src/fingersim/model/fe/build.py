@@ -19,12 +19,13 @@ import numpy as np
 
 from fingersim.case.fe import FECase
 from fingersim.errors import CaseError
-from fingersim.materials import drucker_stability, load_material
+from fingersim.materials import Prony, drucker_stability, load_material
 from fingersim.model.fe.geometry import check_geometry, node_set_names, parametric_mesh
 from fingersim.model.fe.indenters import indenter_from_case
 from fingersim.model.fe.io import read_mesh, with_sensors
 from fingersim.model.fe.mesh import Mesh
 from fingersim.model.fe.model import Axis, FEModel, IndenterDrive, MaterialRegion, Prescribed
+from fingersim.model.fe.probes import SensorArrayPoints, locate_arrays
 
 START_INSIDE_TOL = 1e-9  # [m] an indenter given a position may overlap the skin by this much
 
@@ -244,7 +245,28 @@ def build_fe_model(case: FECase, mesh: Mesh | None = None, material=None) -> FEM
                    control=p.control, amp_time=np.asarray(p.time, dtype=float),
                    amp_value=np.asarray(values, dtype=float), duration=case.procedure.duration,
                    sensors=dict(mesh.sensors), regions=regions, indenter=indenter,
-                   prescribed=prescribed_tables(mesh, case))
+                   prescribed=prescribed_tables(mesh, case),
+                   sensor_arrays=build_sensor_arrays(case, mesh, material, regions))
+
+
+def build_sensor_arrays(case: FECase, mesh: Mesh, material, regions) -> tuple[SensorArrayPoints, ...]:
+    """The case's sensor arrays located in ``mesh``; ``sed`` is refused on an array with a host
+    element of a viscoelastic (Prony) material (CaseError naming the quantity)."""
+    arrays = locate_arrays(mesh, case.sensor_arrays)
+    laws = np.empty(mesh.n_elem, dtype=object)
+    if regions:
+        for r in regions:
+            laws[np.asarray(r.elements, dtype=np.int64)] = r.material
+    else:
+        laws[:] = material
+    for i, arr in enumerate(arrays):
+        if "sed" in arr.quantities:
+            visc = [e for e in np.unique(arr.element) if isinstance(laws[e], Prony)]
+            if visc:
+                raise CaseError(f"sensor_arrays[{i}].quantities[{arr.quantities.index('sed')}]", "sed",
+                                f"an elastic (Ogden) material at every point: element {visc[0]} is viscoelastic "
+                                f"(Prony), whose stored energy is not a function of the strain alone")
+    return arrays
 
 
 def build_indenter(case: FECase, mesh: Mesh) -> IndenterDrive:

@@ -105,6 +105,7 @@ class FEModel:
     regions: tuple[MaterialRegion, ...] = ()  # a law per element set, a partition of the elements
     indenter: IndenterDrive | None = None  # a shaped, frictional object instead of the plate
     prescribed: tuple[Prescribed, ...] = ()  # displacement tables on DOFs of ``fixed``
+    sensor_arrays: tuple = ()  # fingersim.model.fe.probes.SensorArrayPoints, located once
 
     def prescribe(self, u: np.ndarray, t: float) -> np.ndarray:
         """``u`` (n_dof,) [m] with the prescribed DOFs set to their tables' values at ``t`` [s] (in place)."""
