@@ -63,7 +63,8 @@ def test_the_surface_height_is_the_surface_curve_at_its_nodes():
     np.testing.assert_allclose(boundary_height(mesh, "surface", X[:, 0]), X[:, 1], rtol=0, atol=1e-12)
     arr = build_fe_model(short_fingertip([line(depth="0.75 mm")])).sensor_arrays[0]
     np.testing.assert_allclose(arr.y, boundary_height(mesh, "surface", arr.x) - 0.75e-3, atol=1e-15)
-    film = build_fe_model(short_fingertip([{"name": "f", "kind": "film", "x": ["0 mm", "4 mm"], "n": 5}])).sensor_arrays[0]
+    film_case = short_fingertip([{"name": "f", "kind": "film", "x": ["0 mm", "4 mm"], "n": 5}])
+    film = build_fe_model(film_case).sensor_arrays[0]
     np.testing.assert_allclose(film.y, boundary_height(mesh, "bone", film.x), atol=1e-15)
 
 

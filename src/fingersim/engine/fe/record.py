@@ -6,6 +6,9 @@ out-of-plane thickness), the control mode, the contact force and half-width (the
 current x of an active node), U2 / LE22 / S22 at every sensor. LE and S at a node are the
 integration-point values extrapolated to the node in every element holding it and averaged
 (:mod:`fingersim.engine.fe.elements`).
+The sensor arrays of the model (:mod:`fingersim.engine.fe.probes`): every quantity at every
+point, interpolated in its host elements (whose rows the sub-assembler evaluates), the array's
+transducer lag applied when the history is made.
 
 Frames (at the requested output times, on which the step lands): nodal U, LE (tensor shear),
 S (extrapolated and averaged over the elements), CPRESS = lambda_i / A_i (the node reaction

@@ -15,7 +15,9 @@ Placement (reference configuration):
 
 A ``footprint`` w places k = :data:`FOOTPRINT_POINTS` sub-points at
 ``x + w ((j + 1/2)/k - 1/2)`` (each placed as its point is: at the same depth below the surface,
-on the bone), whose values are averaged (the midpoint rule over the width).
+on the bone), whose values are averaged (the midpoint rule over the width). On a half section
+(a mesh from x = 0 with the node set ``symmetry``) a sub-point at x < 0 reads its mirror image
+at -x.
 
 Location: for every (sub-)point, the elements whose bounding box holds it are candidates; the
 inverse isoparametric map ``X(xi) = sum_a N_a(xi) X_a = p`` is solved by Newton's method from the
@@ -192,6 +194,8 @@ def locate_array(mesh: Mesh, sec, index: int, locator: Locator | None = None) ->
     else:
         depths, blame = np.zeros(1), "x"
     sub_x = (xs[:, None] + offsets[None, :]).ravel()  # (n k,)
+    if "symmetry" in mesh.node_sets and abs(x_min) <= 1e-12 * (x_max - x_min) and (xs >= 0).all():
+        sub_x = np.abs(sub_x)  # a half section: a footprint across x = 0 reads its mirror image
     if sec.kind == "line" and sec.y is not None:
         top = np.full(len(sub_x), float(sec.y))
         top_c = np.full(len(xs), float(sec.y))
