@@ -125,6 +125,44 @@ class Locator:
         self._lo = X.min(axis=1) - pad
         self._hi = X.max(axis=1) + pad
 
+    def hosts_many(self, P, chunk: int = 2000) -> list[list[tuple[int, np.ndarray]]]:
+        """:meth:`hosts` of every point of P (p, 2) [m], Newton's method batched over all
+        (point, candidate element) pairs."""
+        P = np.asarray(P, dtype=float).reshape(-1, 2)
+        out: list[list[tuple[int, np.ndarray]]] = [[] for _ in range(len(P))]
+        kind = self.mesh.kind
+        for start in range(0, len(P), chunk):
+            Q = P[start:start + chunk]
+            ip, ie = np.nonzero(np.all((self._lo[None] <= Q[:, None]) & (Q[:, None] <= self._hi[None]), axis=2))
+            if ip.size == 0:
+                continue
+            X = self._X[ie]  # (c, nen, 2)
+            target = Q[ip]
+            size = np.ptp(X, axis=1).max(axis=1)
+            xi = np.zeros((len(ip), 2)) if kind == "CPE8" else np.full((len(ip), 2), 1.0 / 3.0)
+            done = np.zeros(len(ip), dtype=bool)
+            for _ in range(NEWTON_ITERATIONS):
+                r = np.einsum("ca,cai->ci", shape_values(kind, xi), X) - target
+                done = np.hypot(r[:, 0], r[:, 1]) <= NEWTON_TOLERANCE * size
+                live = ~done & np.all(np.abs(xi) <= 10.0, axis=1)
+                if not live.any():
+                    break
+                J = np.einsum("cai,caj->cij", X[live], shape_gradients(kind, xi[live]))
+                det = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]
+                ok = np.abs(det) > 0
+                rl = r[live]
+                step = np.column_stack([J[:, 1, 1] * rl[:, 0] - J[:, 0, 1] * rl[:, 1],
+                                        -J[:, 1, 0] * rl[:, 0] + J[:, 0, 0] * rl[:, 1]])
+                step /= np.where(ok, det, 1.0)[:, None]
+                xi[live] -= np.where(ok[:, None], step, 0.0)
+                xi[~np.isfinite(xi).all(axis=1)] = 99.0
+            r = np.einsum("ca,cai->ci", shape_values(kind, xi), X) - target
+            conv = np.hypot(r[:, 0], r[:, 1]) <= 1e3 * NEWTON_TOLERANCE * size
+            for c in np.flatnonzero(conv):
+                if _inside(kind, xi[c]):
+                    out[start + int(ip[c])].append((int(ie[c]), xi[c].copy()))
+        return out
+
     def hosts(self, p) -> list[tuple[int, np.ndarray]]:
         """[(element, local coordinates (2,))] of every element holding the point p (2,) [m]."""
         p = np.asarray(p, dtype=float)
@@ -217,8 +255,9 @@ def locate_array(mesh: Mesh, sec, index: int, locator: Locator | None = None) ->
     sub_x_all = np.tile(sub_x, sub_y.shape[0])
     sub_y_all = sub_y.ravel()
     rows_sub, rows_e, rows_xi, rows_w = [], [], [], []
+    all_hosts = locator.hosts_many(np.column_stack([sub_x_all, sub_y_all]))
     for s, (xx, yy) in enumerate(zip(sub_x_all, sub_y_all)):
-        hosts = locator.hosts((xx, yy))
+        hosts = all_hosts[s]
         if not hosts:
             what = {"depth": "beyond the skin (into the bone, below the base) or outside the body",
                     "y": "outside the body", "x": "outside the body"}[blame]
