@@ -14,6 +14,7 @@ QUICK = {
     "lumped_step.py": ["--quick"],
     "fe_creep.py": ["--quick", "--repeat", "1", "--no-peer"],
     "fe_slide.py": ["--dof", "3000", "--repeat", "1"],
+    "fe_sensor_arrays.py": ["--repeat", "1", "--points", "20"],
     "indenters_closest.py": ["--repeat", "1", "--number", "5"],
     "sweep_scaling.py": ["--quick"],
     "fit_material.py": ["--repeat", "1"],
