@@ -181,14 +181,15 @@ def run_study(name: str, out: Path, quick: bool = False, progress: Callable | No
 # tables and verdicts
 # ---------------------------------------------------------------------------------------------
 
-def write_csv(rows: Sequence[Mapping], path: Path) -> Path:
-    """The rows with the COLUMNS headers (units in brackets); not recovered = empty cell."""
+def write_csv(rows: Sequence[Mapping], path: Path, columns: Sequence[tuple[str, str]] = COLUMNS) -> Path:
+    """The rows with the ``columns`` headers (header with its unit in brackets, row key; default
+    :data:`COLUMNS`); a missing value (not recovered, not reached) = empty cell."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow([h for h, _ in COLUMNS])
+    w.writerow([h for h, _ in columns])
     for r in rows:
         w.writerow(["" if r.get(k) is None else (f"{r[k]:.9g}" if isinstance(r[k], float) else r[k])
-                    for _, k in COLUMNS])
+                    for _, k in columns])
     write_text(path, buf.getvalue())
     return Path(path)
 

@@ -35,8 +35,6 @@ coarsens the FE meshes (element sizes x 2).
 """
 from __future__ import annotations
 
-import csv
-import io
 import json
 import logging
 import time
@@ -54,6 +52,7 @@ from fingersim.post.contact_plots import plot_study_stick_ratio, plot_study_text
 from fingersim.results.fe import read_history
 from fingersim.results.io import write_json, write_text
 from fingersim.sweep import run_sweep
+from fingersim.studies.skin_recovery import write_csv as write_table
 from fingersim.sweep.spec import Point, SweepPlan
 
 log = logging.getLogger(__name__)
@@ -249,14 +248,8 @@ def texture_row(t: Mapping) -> dict:
 
 
 def write_csv(rows: Sequence[Mapping], path: Path) -> Path:
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow([h for h, _ in COLUMNS])
-    for r in rows:
-        w.writerow(["" if r.get(k) is None else (f"{r[k]:.9g}" if isinstance(r[k], float) else r[k])
-                    for _, k in COLUMNS])
-    write_text(path, buf.getvalue())
-    return Path(path)
+    """study.csv: the rows with the :data:`COLUMNS` headers (units in brackets)."""
+    return write_table(rows, path, COLUMNS)
 
 
 def _f(v, spec=".3g", none="-"):
