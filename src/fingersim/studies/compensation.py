@@ -54,8 +54,6 @@ as measured, nothing is tuned.
 """
 from __future__ import annotations
 
-import csv
-import io
 import math
 import time
 from pathlib import Path
@@ -68,6 +66,7 @@ from fingersim.post.fe_metrics import recovery_time
 from fingersim.post.figures import pyplot, save_png
 from fingersim.results.io import write_text
 from fingersim.sensing import Compensator, calibrate, prony_ratios
+from fingersim.studies.skin_recovery import csv_text
 
 MATERIALS = ("gls40_silicone", "poly74_45_polyurethane")
 DEPTHS_MM = (1, 2, 3, 4, 5)
@@ -274,13 +273,7 @@ def compensation_report(materials: Sequence[str] = MATERIALS, thickness: str = "
 
 def table_text(rows: Sequence[dict]) -> str:
     """compensation.csv's text: one row per material and depth, headers with units, None empty."""
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow([h for h, _ in COLUMNS])
-    for r in rows:
-        w.writerow(["" if r.get(k) is None else (f"{r[k]:.6g}" if isinstance(r[k], float) else r[k])
-                    for _, k in COLUMNS])
-    return buf.getvalue()
+    return csv_text(rows, COLUMNS, ".6g")
 
 
 PANELS = (("t90_lag", "t90 lag after the load [s]", "loading delay (90 %)"),

@@ -181,16 +181,22 @@ def run_study(name: str, out: Path, quick: bool = False, progress: Callable | No
 # tables and verdicts
 # ---------------------------------------------------------------------------------------------
 
-def write_csv(rows: Sequence[Mapping], path: Path, columns: Sequence[tuple[str, str]] = COLUMNS) -> Path:
-    """The rows with the ``columns`` headers (header with its unit in brackets, row key; default
-    :data:`COLUMNS`); a missing value (not recovered, not reached) = empty cell."""
+def csv_text(rows: Sequence[Mapping], columns: Sequence[tuple[str, str]] = COLUMNS, spec: str = ".9g") -> str:
+    """The rows as CSV text with the ``columns`` headers (header with its unit in brackets, row
+    key; default :data:`COLUMNS`), floats as ``spec``; a missing value (not recovered, not
+    reached) = empty cell."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow([h for h, _ in columns])
     for r in rows:
-        w.writerow(["" if r.get(k) is None else (f"{r[k]:.9g}" if isinstance(r[k], float) else r[k])
+        w.writerow(["" if r.get(k) is None else (format(r[k], spec) if isinstance(r[k], float) else r[k])
                     for _, k in columns])
-    write_text(path, buf.getvalue())
+    return buf.getvalue()
+
+
+def write_csv(rows: Sequence[Mapping], path: Path, columns: Sequence[tuple[str, str]] = COLUMNS) -> Path:
+    """:func:`csv_text` of the rows, written atomically to ``path``."""
+    write_text(path, csv_text(rows, columns))
     return Path(path)
 
 

@@ -596,37 +596,6 @@ def output_points(elems, conn, dNdX, wdet, dNdX0, proj, u, form, j0mode, visco, 
 
 
 @njit(cache=True)
-def strain_energy_kernel(elems, conn, dNdX, wdet, dNdX0, proj, u, thickness, form, j0mode, props, status, jmin):
-    """Sum of t w_q U(Fbar_q) [J] over elems (Ogden energy); NaN if any point is bad."""
-    nen = conn.shape[1]
-    nq = wdet.shape[1]
-    ue = np.empty((nen, 2))
-    Fq = np.empty((nq, 2, 2))
-    Jq = np.empty(nq)
-    h = np.zeros((nq, nen, 2))
-    J0q = np.empty(nq)
-    F3 = np.zeros((3, 3))
-    F3[2, 2] = 1.0
-    total = 0.0
-    for idx in range(elems.shape[0]):
-        e = elems[idx]
-        code, jm = _kinematics(e, conn, dNdX, wdet, dNdX0, proj, u, form, j0mode, ue, Fq, Jq, J0q, h, status)
-        jmin[e] = jm
-        if code != OK:
-            return math.nan
-        for q in range(nq):
-            beta, beta33, pf, sc, mk, sk, c33 = _fbar_factors(form, J0q[q] / Jq[q])
-            F3[0, 0] = beta * Fq[q, 0, 0]
-            F3[0, 1] = beta * Fq[q, 0, 1]
-            F3[1, 0] = beta * Fq[q, 1, 0]
-            F3[1, 1] = beta * Fq[q, 1, 1]
-            F3[2, 2] = beta33
-            ui, uv = ogden_energy(F3, props)
-            total += thickness * wdet[e, q] * (ui + uv)
-    return total
-
-
-@njit(cache=True)
 def energy_density_kernel(elems, conn, dNdX, wdet, dNdX0, proj, u, form, j0mode, props, status, jmin, out):
     """Writes the Ogden energy density U(Fbar_q) [J/m^3 of reference volume] into ``out[e, q]``
     for every element of ``elems``; returns the number of elements with a bad point (left as they are)."""
@@ -884,9 +853,14 @@ class Assembler:
         """Elastic strain energy ``t sum w U(Fbar)`` [J] (Ogden only; for F-bar, Fbar is used)."""
         if self.viscous:
             raise ValueError("strain_energy is defined here for an elastic (Ogden) material only")
-        return float(strain_energy_kernel(self.elements, self.conn, self.dNdX, self.wdet, self.dNdX0, self.proj,
-                                          self._u(u), self.thickness, self.form, self.j0mode, self.props,
-                                          self.status, self.jmin))
+        ne, nq = self.n_points
+        density = np.zeros((ne, nq))
+        n_bad = energy_density_kernel(self.elements, self.conn, self.dNdX, self.wdet, self.dNdX0, self.proj,
+                                      self._u(u), self.form, self.j0mode, self.props, self.status, self.jmin, density)
+        if n_bad:
+            return math.nan
+        e = self.elements
+        return float(self.thickness * np.sum(self.wdet[e] * density[e]))
 
     def energy_density(self, u, out=None) -> np.ndarray:
         """(ne, nq) [J/m^3] the Ogden strain energy density per unit reference volume at the
